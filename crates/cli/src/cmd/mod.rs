@@ -1,0 +1,2 @@
+//! One module per subcommand group.
+pub mod bvh;

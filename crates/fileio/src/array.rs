@@ -1,0 +1,236 @@
+use crate::{Error, Result};
+use npyz::WriterBuilder;
+use std::fs::File;
+use std::io::{BufReader, Read};
+use std::path::{Path, PathBuf};
+
+/// An n-dimensional array in C (row-major) order. `shape` is in elements, outermost first.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Array<T> {
+    pub shape: Vec<usize>,
+    pub data: Vec<T>,
+}
+
+impl<T> Array<T> {
+    pub fn new(shape: Vec<usize>, data: Vec<T>) -> Self {
+        assert_eq!(shape.iter().product::<usize>(), data.len(), "shape {shape:?} does not fit the data");
+        Self { shape, data }
+    }
+
+    /// Number of rows (the first axis); 1 for a 0-d scalar.
+    pub fn rows(&self) -> usize {
+        self.shape.first().copied().unwrap_or(1)
+    }
+
+    /// Elements per row (the product of all axes but the first).
+    pub fn row_len(&self) -> usize {
+        self.shape.iter().skip(1).product()
+    }
+
+    pub fn row(&self, i: usize) -> &[T] {
+        let n = self.row_len();
+        &self.data[i * n..(i + 1) * n]
+    }
+}
+
+impl<T: Copy> Array<T> {
+    /// The single value of a 0-d (or one-element) array.
+    pub fn scalar(&self) -> T {
+        assert_eq!(self.data.len(), 1, "array of shape {:?} is not a scalar", self.shape);
+        self.data[0]
+    }
+}
+
+/// Element types an [`Array`] can be read as. Numeric types convert from any stored numeric dtype
+/// (as numpy's `astype` would); `bool` reads only `|b1`.
+pub trait Element: Sized + Copy + 'static {
+    const NAME: &'static str;
+    fn convert(raw: Raw) -> Option<Vec<Self>>;
+}
+
+/// The data of an array as stored, before conversion.
+#[derive(Debug)]
+pub enum Raw {
+    F32(Vec<f32>),
+    F64(Vec<f64>),
+    I64(Vec<i64>),
+    I32(Vec<i32>),
+    U32(Vec<u32>),
+    U8(Vec<u8>),
+    Bool(Vec<bool>),
+}
+
+macro_rules! numeric_element {
+    ($t:ty, $name:expr) => {
+        impl Element for $t {
+            const NAME: &'static str = $name;
+            fn convert(raw: Raw) -> Option<Vec<Self>> {
+                Some(match raw {
+                    Raw::F32(v) => v.into_iter().map(|x| x as $t).collect(),
+                    Raw::F64(v) => v.into_iter().map(|x| x as $t).collect(),
+                    Raw::I64(v) => v.into_iter().map(|x| x as $t).collect(),
+                    Raw::I32(v) => v.into_iter().map(|x| x as $t).collect(),
+                    Raw::U32(v) => v.into_iter().map(|x| x as $t).collect(),
+                    Raw::U8(v) => v.into_iter().map(|x| x as $t).collect(),
+                    Raw::Bool(v) => v.into_iter().map(|x| u8::from(x) as $t).collect(),
+                })
+            }
+        }
+    };
+}
+numeric_element!(f32, "f32");
+numeric_element!(f64, "f64");
+numeric_element!(i64, "i64");
+numeric_element!(i32, "i32");
+numeric_element!(u32, "u32");
+numeric_element!(usize, "usize");
+
+impl Element for bool {
+    const NAME: &'static str = "bool";
+    fn convert(raw: Raw) -> Option<Vec<Self>> {
+        match raw {
+            Raw::Bool(v) => Some(v),
+            _ => None,
+        }
+    }
+}
+
+fn decode<R: Read>(npy: npyz::NpyFile<R>, path: &Path, member: &str) -> Result<(Vec<usize>, Raw, String)> {
+    let fmt = |message: String| Error::Format { path: path.to_path_buf(), message: format!("{member}{message}") };
+    if npy.order() == npyz::Order::Fortran {
+        return Err(fmt(": Fortran-ordered arrays are not supported; save with C order".into()));
+    }
+    let shape: Vec<usize> = npy.shape().iter().map(|&d| d as usize).collect();
+    let descr = npy.dtype().descr();
+    let io = |e: std::io::Error| fmt(format!(": {e}"));
+    let raw = match descr.as_str() {
+        "'<f4'" => Raw::F32(npy.into_vec().map_err(io)?),
+        "'<f8'" => Raw::F64(npy.into_vec().map_err(io)?),
+        "'<i8'" => Raw::I64(npy.into_vec().map_err(io)?),
+        "'<i4'" => Raw::I32(npy.into_vec().map_err(io)?),
+        "'<u4'" => Raw::U32(npy.into_vec().map_err(io)?),
+        "'|u1'" => Raw::U8(npy.into_vec().map_err(io)?),
+        "'|b1'" => Raw::Bool(npy.into_vec().map_err(io)?),
+        other => return Err(fmt(format!(": unsupported dtype {other}"))),
+    };
+    Ok((shape, raw, descr))
+}
+
+fn typed<T: Element>(path: &Path, member: &str, (shape, raw, descr): (Vec<usize>, Raw, String)) -> Result<Array<T>> {
+    let data = T::convert(raw).ok_or_else(|| Error::DType {
+        path: path.to_path_buf(),
+        member: member.to_string(),
+        found: descr,
+        expected: T::NAME,
+    })?;
+    Ok(Array::new(shape, data))
+}
+
+fn open(path: &Path) -> Result<BufReader<File>> {
+    File::open(path).map(BufReader::new).map_err(|source| Error::Io { path: path.to_path_buf(), source })
+}
+
+/// Reads a `.npy` file as element type `T` (converting numeric dtypes).
+pub fn read_npy<T: Element>(path: &Path) -> Result<Array<T>> {
+    let npy = npyz::NpyFile::new(open(path)?)
+        .map_err(|e| Error::Format { path: path.to_path_buf(), message: e.to_string() })?;
+    typed(path, "", decode(npy, path, "")?)
+}
+
+/// Writes `array` as a C-order `.npy` file, atomically.
+pub fn write_npy<T>(path: &Path, array: &Array<T>) -> Result<()>
+where
+    T: npyz::Serialize + npyz::AutoSerialize + Copy,
+{
+    let shape: Vec<u64> = array.shape.iter().map(|&d| d as u64).collect();
+    crate::write_atomic_with(path, |w| {
+        let mut writer = npyz::WriteOptions::new().default_dtype().shape(&shape).writer(w).begin_nd()?;
+        writer.extend(array.data.iter().copied())?;
+        writer.finish()
+    })
+}
+
+/// An open `.npz` archive (plain or deflated members).
+pub struct Npz {
+    path: PathBuf,
+    archive: npyz::npz::NpzArchive<BufReader<File>>,
+}
+
+impl Npz {
+    pub fn open(path: &Path) -> Result<Self> {
+        let archive = npyz::npz::NpzArchive::new(open(path)?)
+            .map_err(|e| Error::Format { path: path.to_path_buf(), message: e.to_string() })?;
+        Ok(Self { path: path.to_path_buf(), archive })
+    }
+
+    /// Names of the arrays in the archive.
+    pub fn names(&self) -> Vec<String> {
+        self.archive.array_names().map(str::to_string).collect()
+    }
+
+    pub fn contains(&self, name: &str) -> bool {
+        self.archive.array_names().any(|n| n == name)
+    }
+
+    /// The member `name` as element type `T`.
+    pub fn array<T: Element>(&mut self, name: &str) -> Result<Array<T>> {
+        let member = format!(":{name}");
+        if !self.contains(name) {
+            return Err(Error::MissingMember {
+                path: self.path.clone(),
+                member: name.to_string(),
+                available: self.names().join(", "),
+            });
+        }
+        let fmt = |message: String| Error::Format { path: self.path.clone(), message };
+        let npy = self.archive.by_name(name).map_err(|e| fmt(format!("{member}: {e}")))?;
+        let npy = npy.ok_or_else(|| fmt(format!("{member}: listed but unreadable")))?;
+        let decoded = decode(npy, &self.path, &member)?;
+        typed(&self.path, &member, decoded)
+    }
+}
+
+/// Shorthand for one member of an `.npz` file.
+pub fn read_npz_member<T: Element>(path: &Path, name: &str) -> Result<Array<T>> {
+    Npz::open(path)?.array(name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn npy_round_trip_and_conversion() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("a.npy");
+        let a = Array::new(vec![2, 3], vec![1.5f32, -2.0, 0.0, 3.25, 1e-7, 9.0]);
+        write_npy(&path, &a).unwrap();
+        let back: Array<f32> = read_npy(&path).unwrap();
+        assert_eq!(back, a);
+        let wide: Array<f64> = read_npy(&path).unwrap();
+        assert_eq!(wide.shape, vec![2, 3]);
+        assert_eq!(wide.row(1)[0], 3.25);
+        let err = read_npy::<bool>(&path).unwrap_err().to_string();
+        assert!(err.contains("a.npy") && err.contains("bool"), "{err}");
+    }
+
+    #[test]
+    fn garbage_is_a_format_error_naming_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bad.npy");
+        std::fs::write(&path, b"not an array").unwrap();
+        let err = read_npy::<f32>(&path).unwrap_err().to_string();
+        assert!(err.contains("bad.npy"), "{err}");
+    }
+
+    #[test]
+    fn golden_npz_members_read() {
+        let Some(path) = crate::fixture("golden/diffusion_cosine_schedule_T1000.npz") else { return };
+        let mut npz = Npz::open(&path).unwrap();
+        let betas: Array<f64> = npz.array("betas").unwrap();
+        assert_eq!(betas.shape, vec![1000]);
+        assert!((betas.data[999] - 0.999).abs() < 1e-12);
+        let err = npz.array::<f64>("nope").unwrap_err().to_string();
+        assert!(err.contains("nope") && err.contains("betas"), "{err}");
+    }
+}

@@ -1,0 +1,1 @@
+//! Motion: skeletons, BVH, rotations, forward kinematics, ZeroEGGS features.
