@@ -20,9 +20,10 @@ impl Sampler {
 
 /// A network that predicts x̂0 from x_t.
 pub trait Denoiser {
+    type Error;
     /// Writes x̂0 for `x_t` into `x0`. `t_model` is the step of the schedule the network was trained on
     /// (0..1000 for the published checkpoints), already mapped through a respaced schedule.
-    fn predict_x0(&mut self, x_t: &[f32], t_model: usize, x0: &mut [f32]);
+    fn predict_x0(&mut self, x_t: &[f32], t_model: usize, x0: &mut [f32]) -> Result<(), Self::Error>;
 }
 
 /// Classifier-free guidance as the paper writes it: x̂0 = γ·G(c) + (1 − γ)·G(c∅), written into `cond`.
@@ -59,9 +60,9 @@ pub fn ddim_step(s: &Schedule, t: usize, eta: f64, x_t: &[f32], x0: &[f32], nois
     }
 }
 
-/// Runs the reverse process over every step of `schedule` from x_T ~ N(0, I) and returns x_0.
-/// `len` is the number of elements of one sample; `on_step` is called after each step with the
-/// number of steps done (for a progress bar). Buffers are allocated once.
+/// Runs the reverse process over every step of `schedule` from x_T ~ N(0, I) and returns x_0, or the
+/// denoiser's first error. `len` is the number of elements of one sample; `on_step` is called after
+/// each step with the number of steps done (for a progress bar). Buffers are allocated once.
 pub fn sample<D: Denoiser>(
     schedule: &Schedule,
     sampler: Sampler,
@@ -69,12 +70,12 @@ pub fn sample<D: Denoiser>(
     rng: &mut GaussianNoise,
     denoiser: &mut D,
     mut on_step: impl FnMut(usize),
-) -> Vec<f32> {
+) -> Result<Vec<f32>, D::Error> {
     let mut x = vec![0f32; len];
     rng.fill(&mut x);
     let (mut x0, mut noise, mut next) = (vec![0f32; len], vec![0f32; len], vec![0f32; len]);
     for (done, t) in (0..schedule.len()).rev().enumerate() {
-        denoiser.predict_x0(&x, schedule.timestep_map[t], &mut x0);
+        denoiser.predict_x0(&x, schedule.timestep_map[t], &mut x0)?;
         let needs_noise = t > 0 && !matches!(sampler, Sampler::Ddim { eta } if eta == 0.0);
         if needs_noise {
             rng.fill(&mut noise);
@@ -86,7 +87,7 @@ pub fn sample<D: Denoiser>(
         std::mem::swap(&mut x, &mut next);
         on_step(done + 1);
     }
-    x
+    Ok(x)
 }
 
 #[cfg(test)]
@@ -154,9 +155,11 @@ mod tests {
     /// A denoiser that always predicts the same x̂0: the reverse process must end there.
     struct Constant(Vec<f32>, Vec<usize>);
     impl Denoiser for Constant {
-        fn predict_x0(&mut self, _x_t: &[f32], t: usize, x0: &mut [f32]) {
+        type Error = std::convert::Infallible;
+        fn predict_x0(&mut self, _x_t: &[f32], t: usize, x0: &mut [f32]) -> Result<(), Self::Error> {
             self.1.push(t);
             x0.copy_from_slice(&self.0);
+            Ok(())
         }
     }
 
@@ -170,7 +173,7 @@ mod tests {
             let s = full.with_steps(steps).unwrap();
             let mut model = Constant(target.clone(), vec![]);
             let mut calls = 0;
-            let out = sample(&s, sampler, 32, &mut GaussianNoise::new(1), &mut model, |_| calls += 1);
+            let out = sample(&s, sampler, 32, &mut GaussianNoise::new(1), &mut model, |_| calls += 1).unwrap();
             assert_eq!(calls, steps);
             assert_eq!(model.1.first(), s.timestep_map.last());
             assert_eq!(model.1.last(), Some(&0));
@@ -181,8 +184,10 @@ mod tests {
     /// A denoiser whose x̂0 follows x_t, so the noise drawn along the way reaches the result.
     struct Shrink;
     impl Denoiser for Shrink {
-        fn predict_x0(&mut self, x_t: &[f32], _t: usize, x0: &mut [f32]) {
+        type Error = std::convert::Infallible;
+        fn predict_x0(&mut self, x_t: &[f32], _t: usize, x0: &mut [f32]) -> Result<(), Self::Error> {
             x0.iter_mut().zip(x_t).for_each(|(o, x)| *o = 0.5 * x);
+            Ok(())
         }
     }
 
@@ -190,7 +195,7 @@ mod tests {
     fn one_seed_repeats_two_seeds_differ() {
         let s = Schedule::cosine(1000).with_steps(10).unwrap();
         for sampler in [Sampler::Ddpm, Sampler::ddim(0.0).unwrap(), Sampler::ddim(1.0).unwrap()] {
-            let run = |seed| sample(&s, sampler, 8, &mut GaussianNoise::new(seed), &mut Shrink, |_| {});
+            let run = |seed| sample(&s, sampler, 8, &mut GaussianNoise::new(seed), &mut Shrink, |_| {}).unwrap();
             assert_eq!(run(3), run(3), "{sampler:?}");
             assert_ne!(run(3), run(4), "{sampler:?}");
         }

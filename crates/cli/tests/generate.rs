@@ -1,0 +1,74 @@
+//! `ohgesture generate` end to end on the peers' random-init DSG checkpoint.
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_ohgesture"))
+}
+
+/// (frames, dim) stand-in audio features at 20 fps.
+fn write_features(dir: &Path, frames: usize, dim: usize) -> PathBuf {
+    let path = dir.join(format!("audio_{frames}x{dim}.npy"));
+    let data = (0..frames * dim).map(|i| ((i / dim) as f32 * 0.13 + (i % dim) as f32).sin() * 0.4).collect();
+    fileio::write_npy(&path, &fileio::Array::new(vec![frames, dim], data)).unwrap();
+    path
+}
+
+fn generate(ckpt: &Path, stats: &Path, audio: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    bin()
+        .arg("generate")
+        .args(["--checkpoint".as_ref(), ckpt.as_os_str(), "--stats".as_ref(), stats.as_os_str()])
+        .args(["--audio-features".as_ref(), audio.as_os_str(), "-o".as_ref(), out.as_os_str()])
+        .args(["--sampler", "ddim", "--json"])
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn any_length_gives_a_bvh_of_that_duration() {
+    let (Some(ckpt), Some(mean)) =
+        (fileio::fixture("golden/dsg_random_init_state_dict.pt"), fileio::fixture("zeggs/dsg_zeggs_mean_1141.npz"))
+    else {
+        return;
+    };
+    let stats = mean.parent().unwrap().to_path_buf();
+    let dir = tempfile::tempdir().unwrap();
+    // 0.5 s, 3.9 s, 4 s and 61 s at 20 fps.
+    for (frames, steps) in [(10, "3"), (78, "3"), (80, "3"), (1220, "20")] {
+        let audio = write_features(dir.path(), frames, 1024);
+        let out = dir.path().join(format!("out_{frames}.bvh"));
+        let run = generate(&ckpt, &stats, &audio, &out, &["--steps", steps, "--emotion", "happy"]);
+        assert!(run.status.success(), "{frames} frames: {}", String::from_utf8_lossy(&run.stderr));
+        let bvh = motion::Bvh::read(&out, Default::default()).unwrap();
+        assert_eq!(bvh.frames(), frames * 3, "{frames} frames at 20 fps → 60 fps");
+        assert!((bvh.frame_time_s - 1.0 / 60.0).abs() < 1e-6);
+        assert_eq!(bvh.skeleton.joints.len(), 75);
+        let summary: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+        assert_eq!(summary["frames"], frames * 3);
+        assert!(summary["real_time_factor"].as_f64().unwrap() > 0.0);
+    }
+}
+
+#[test]
+fn mismatched_inputs_are_clear_errors_and_leave_no_file() {
+    let (Some(ckpt), Some(mean)) =
+        (fileio::fixture("golden/dsg_random_init_state_dict.pt"), fileio::fixture("zeggs/dsg_zeggs_mean_1141.npz"))
+    else {
+        return;
+    };
+    let stats = mean.parent().unwrap().to_path_buf();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.bvh");
+    let audio = write_features(dir.path(), 40, 13);
+    let run = generate(&ckpt, &stats, &audio, &out, &["--steps", "2", "--emotion", "sad"]);
+    assert!(!run.status.success());
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(err.contains("13") && err.contains("1024"), "{err}");
+    let audio = write_features(dir.path(), 40, 1024);
+    let run = generate(&ckpt, &stats, &audio, &out, &["--steps", "2", "--emotion", "joyful"]);
+    assert!(String::from_utf8_lossy(&run.stderr).contains("joyful"));
+    let run = generate(&ckpt, &stats, &audio, &out, &["--steps", "0"]);
+    assert!(String::from_utf8_lossy(&run.stderr).contains("--steps 0"));
+    assert!(!out.exists());
+}

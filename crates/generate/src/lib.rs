@@ -1,0 +1,155 @@
+//! Long-form generation (PEERS.md §D.1 with the fixes of DESIGN.md §6): speech features of any length
+//! from half a second up become normalised 1141-d motion, one 88-frame window at a time.
+//!
+//! Window i covers timeline frames `[80·i − 8, 80·i + 80)` at the motion rate (20 fps for the
+//! published models): 8 seed frames that overlap the previous window's last 8, then 80 new frames.
+//! The first window's seed is given by the caller (the mean pose or a user's BVH); every later seed is
+//! the previous window's last 8 frames. Joins get the root shifted onto the previous window and an
+//! 8-frame linear cross-fade (the peers blend one frame, G.5). The last window is padded and the output
+//! trimmed to the input's length (the peers drop the tail and crash below 4 s, G.7). Text, audio and
+//! motion share one window (the peers shift text 8 frames early, G.3).
+
+mod emotion;
+mod guided;
+mod plan;
+mod stitch;
+
+pub use emotion::{parse_emotion, EmotionError};
+pub use plan::WindowPlan;
+
+use diffusion::{GaussianNoise, Sampler, Schedule};
+use guided::Guided;
+
+/// What the model hears and reads, at the motion frame rate, row-major `(frames, dim)`.
+#[derive(Debug, Clone, Copy)]
+pub struct Conditions<'a> {
+    pub frames: usize,
+    /// Audio features `(frames, audio_dim)`.
+    pub audio: &'a [f32],
+    pub audio_dim: usize,
+    /// Word vectors `(frames, text_dim)`, silence as zeros; for text-conditioned variants.
+    pub text: Option<&'a [f32]>,
+}
+
+/// What the unconditional branch of classifier-free guidance sees.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Unconditional {
+    /// c∅: seed and emotion masked, as the paper's guidance.
+    Null,
+    /// The same seed with another emotion: the paper's emotion interpolation, c∅ = [s, e2, a, v].
+    Emotion(Vec<f32>),
+}
+
+/// Sampling settings of one generation.
+#[derive(Debug, Clone)]
+pub struct Options {
+    pub sampler: Sampler,
+    /// Reverse steps (1000 = the faithful DDPM; fewer respaces the schedule).
+    pub steps: usize,
+    /// Guidance γ in x̂0 = γ·G(c) + (1 − γ)·G(c∅); 1 is the plain conditional model (one batch of 1).
+    pub guidance: f32,
+    pub unconditional: Unconditional,
+    /// Emotion weights, one per emotion of the checkpoint.
+    pub emotion: Vec<f32>,
+    /// The first window's seed, normalised, `(seed_frames, features)` row-major.
+    pub first_seed: Vec<f32>,
+    pub seed: u64,
+}
+
+/// Progress of a generation, for a progress bar.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Progress {
+    pub window: usize,
+    pub windows: usize,
+    pub step: usize,
+    pub steps: usize,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error(transparent)]
+    Model(#[from] model::Error),
+    #[error(transparent)]
+    Diffusion(#[from] diffusion::Error),
+    #[error("{name}: {message}")]
+    Input { name: &'static str, message: String },
+}
+
+fn input_error(name: &'static str, message: String) -> Error {
+    Error::Input { name, message }
+}
+
+/// Generates `cond.frames` frames of normalised motion `(frames, features)`, row-major.
+pub fn generate(
+    net: &model::Denoiser,
+    cond: &Conditions<'_>,
+    opts: &Options,
+    mut progress: impl FnMut(Progress),
+) -> Result<Vec<f32>, Error> {
+    let config = &net.weights.config;
+    let plan = WindowPlan::new(cond.frames, config.network.frames, config.network.seed_frames)?;
+    check(config, cond, opts)?;
+    let schedule = Schedule::cosine(config.network.timestep_table).with_steps(opts.steps)?;
+    let mut rng = GaussianNoise::new(opts.seed);
+    let mut guided = Guided::new(net, opts, plan.window)?;
+    let features = config.network.features;
+    let mut timeline = stitch::Timeline::new(plan, features);
+    let mut seed = opts.first_seed.clone();
+    for w in 0..plan.windows {
+        guided.set_window(&plan.slice_frames(cond.audio, cond.audio_dim, w), &plan.text(cond, config, w), &seed);
+        let len = features * plan.window;
+        let window = diffusion::sample(&schedule, opts.sampler, len, &mut rng, &mut guided, |step| {
+            progress(Progress { window: w, windows: plan.windows, step, steps: schedule.len() })
+        })?;
+        let window = stitch::frames_major(&window, features, plan.window);
+        seed = timeline.push(w, window);
+    }
+    Ok(timeline.finish())
+}
+
+fn check(config: &model::ModelConfig, cond: &Conditions<'_>, opts: &Options) -> Result<(), Error> {
+    let n = &config.network;
+    if cond.audio_dim != config.audio.dim {
+        return Err(input_error(
+            "audio",
+            format!("features have {} dimensions, the checkpoint expects {}", cond.audio_dim, config.audio.dim),
+        ));
+    }
+    if cond.audio.len() != cond.frames * cond.audio_dim {
+        return Err(input_error("audio", format!("{} values for {} frames", cond.audio.len(), cond.frames)));
+    }
+    match (cond.text, config.variant.has_text()) {
+        (Some(t), true) if t.len() != cond.frames * config.text.dim => {
+            let dims = t.len() / cond.frames.max(1);
+            return Err(input_error(
+                "text",
+                format!("word vectors have {dims} dimensions per frame, the checkpoint expects {}", config.text.dim),
+            ));
+        }
+        (Some(_), false) => {
+            return Err(input_error("text", format!("the {} checkpoint has no text input", config.variant)));
+        }
+        _ => {}
+    }
+    if opts.emotion.len() != config.styles() {
+        return Err(input_error(
+            "emotion",
+            format!("{} weights, the checkpoint has {} emotions", opts.emotion.len(), config.styles()),
+        ));
+    }
+    if let Unconditional::Emotion(e) = &opts.unconditional {
+        if e.len() != config.styles() {
+            return Err(input_error("emotion", format!("{} interpolation weights", e.len())));
+        }
+    }
+    if opts.first_seed.len() != n.seed_frames * n.features {
+        return Err(input_error(
+            "seed",
+            format!("{} values, expected {} frames × {}", opts.first_seed.len(), n.seed_frames, n.features),
+        ));
+    }
+    if !opts.guidance.is_finite() {
+        return Err(input_error("guidance", format!("{} is not a finite number", opts.guidance)));
+    }
+    Ok(())
+}
