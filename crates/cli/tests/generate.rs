@@ -72,3 +72,77 @@ fn mismatched_inputs_are_clear_errors_and_leave_no_file() {
     assert!(String::from_utf8_lossy(&run.stderr).contains("--steps 0"));
     assert!(!out.exists());
 }
+
+#[test]
+fn speech_is_encoded_as_the_checkpoint_expects() {
+    let (Some(ckpt), Some(mean), Some(wav), Some(small)) = (
+        fileio::fixture("golden/dsg_random_init_state_dict.pt"),
+        fileio::fixture("zeggs/dsg_zeggs_mean_1141.npz"),
+        fileio::fixture("speech/mfa_dummy_1s.wav"),
+        fileio::fixture("golden/wavlm_small_hf.safetensors"),
+    ) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.bvh");
+    let with = |extra: &[&std::ffi::OsStr]| {
+        bin()
+            .arg("generate")
+            .args(["--checkpoint".as_ref(), ckpt.as_os_str(), "--stats".as_ref(), mean.as_os_str()])
+            .args(["--audio".as_ref(), wav.as_os_str(), "-o".as_ref(), out.as_os_str()])
+            .args(["--steps", "2"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let run = with(&[]);
+    assert!(String::from_utf8_lossy(&run.stderr).contains("--wavlm"), "{}", String::from_utf8_lossy(&run.stderr));
+    // The small WavLM of the goldens encodes the speech, but 64-d features do not fit a 1024-d model.
+    let config = small.with_file_name("wavlm_small_hf_config.json");
+    let folder = dir.path().join("wavlm");
+    std::fs::create_dir(&folder).unwrap();
+    std::fs::copy(&small, folder.join("model.safetensors")).unwrap();
+    std::fs::copy(&config, folder.join("config.json")).unwrap();
+    let run = with(&["--wavlm".as_ref(), folder.as_os_str()]);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(err.contains("64") && err.contains("1024"), "{err}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn a_transcript_feeds_the_text_of_an_ohgesture_checkpoint() {
+    let (Some(ckpt), Some(mean), Some(vectors)) = (
+        fileio::fixture("golden/ohg_random_init.safetensors"),
+        fileio::fixture("zeggs/dsg_zeggs_mean_1141.npz"),
+        fileio::fixture("vectors/gensim_EN.1-10.cbow1_wind5_hs0_neg10_size300_smpl1e-05.txt"),
+    ) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    // Words of that small 300-d vocabulary, in the first 3 s.
+    let grid = dir.path().join("words.tsv");
+    std::fs::write(&grid, "0.20\t0.80\tone\n1.00\t1.60\tdog\n1.70\t2.50\tbanana\n").unwrap();
+    // The vectors are indexed beside their file: work on a copy, never in the fixtures.
+    let local_vectors = dir.path().join("vectors.txt");
+    std::fs::copy(&vectors, &local_vectors).unwrap();
+    let audio = write_features(dir.path(), 60, 1024);
+    let run_with = |name: &str, text: &[&std::ffi::OsStr]| {
+        let out = dir.path().join(name);
+        let run = bin()
+            .arg("generate")
+            .args(["--checkpoint".as_ref(), ckpt.as_os_str(), "--stats".as_ref(), mean.as_os_str()])
+            .args(["--audio-features".as_ref(), audio.as_os_str(), "-o".as_ref(), out.as_os_str()])
+            .args(["--steps", "2", "--emotion", "neutral"])
+            .args(text)
+            .output()
+            .unwrap();
+        assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+        std::fs::read_to_string(out).unwrap()
+    };
+    let silent = run_with("silent.bvh", &[]);
+    let spoken = run_with(
+        "spoken.bvh",
+        &["--transcript".as_ref(), grid.as_os_str(), "--vectors".as_ref(), local_vectors.as_os_str()],
+    );
+    assert_ne!(silent, spoken, "the words must reach the network");
+}
