@@ -26,6 +26,23 @@ enum Command {
     /// Inspect and rewrite BVH motion files.
     #[command(subcommand)]
     Bvh(cmd::bvh::Command),
+    /// BVH ↔ the 1141-d gesture features of DiffuseStyleGesture.
+    #[command(subcommand)]
+    Features(cmd::features::Command),
+    /// Speech features per frame: WavLM or the fast acoustic encoder.
+    #[command(subcommand)]
+    Audio(cmd::audio::Command),
+    /// Transcripts and word vectors per frame (the OHGesture text condition).
+    #[command(subcommand)]
+    Text(cmd::text::Command),
+    /// Speech features in, a BVH of the same length out: the main job.
+    Generate(cmd::generate::GenerateArgs),
+    /// Run the denoiser once on an .npz of inputs (x, t, seed, style, audio[, text]).
+    Denoise(cmd::model::DenoiseArgs),
+    /// Turn a PyTorch .pt (or safetensors) checkpoint into a checkpoint folder.
+    Convert(cmd::model::ConvertArgs),
+    /// Evaluate generated motion against reference motion (metrics, report), or `eval frechet A B`.
+    Eval(cmd::eval::Args),
 }
 
 fn main() -> ExitCode {
@@ -33,6 +50,13 @@ fn main() -> ExitCode {
     init_logging(cli.verbose, cli.quiet);
     let result = match cli.command {
         Command::Bvh(c) => cmd::bvh::run(c),
+        Command::Features(c) => cmd::features::run(c),
+        Command::Audio(c) => cmd::audio::run(c),
+        Command::Text(c) => cmd::text::run(c),
+        Command::Generate(a) => cmd::generate::run(a),
+        Command::Denoise(a) => cmd::model::denoise(a),
+        Command::Convert(a) => cmd::model::convert(a),
+        Command::Eval(a) => cmd::eval::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -27,9 +27,10 @@ fn generate(ckpt: &Path, stats: &Path, audio: &Path, out: &Path, extra: &[&str])
 
 #[test]
 fn any_length_gives_a_bvh_of_that_duration() {
-    let (Some(ckpt), Some(mean)) =
-        (fileio::fixture("golden/dsg_random_init_state_dict.pt"), fileio::fixture("zeggs/dsg_zeggs_mean_1141.npz"))
-    else {
+    let (Some(ckpt), Some(mean)) = (
+        fileio::fixture("golden/dsg_random_init_state_dict.pt"),
+        fileio::fixture("zeggs/dsg_zeggs_mean_1141.npz"),
+    ) else {
         return;
     };
     let stats = mean.parent().unwrap().to_path_buf();
@@ -52,9 +53,10 @@ fn any_length_gives_a_bvh_of_that_duration() {
 
 #[test]
 fn mismatched_inputs_are_clear_errors_and_leave_no_file() {
-    let (Some(ckpt), Some(mean)) =
-        (fileio::fixture("golden/dsg_random_init_state_dict.pt"), fileio::fixture("zeggs/dsg_zeggs_mean_1141.npz"))
-    else {
+    let (Some(ckpt), Some(mean)) = (
+        fileio::fixture("golden/dsg_random_init_state_dict.pt"),
+        fileio::fixture("zeggs/dsg_zeggs_mean_1141.npz"),
+    ) else {
         return;
     };
     let stats = mean.parent().unwrap().to_path_buf();
@@ -96,7 +98,11 @@ fn speech_is_encoded_as_the_checkpoint_expects() {
             .unwrap()
     };
     let run = with(&[]);
-    assert!(String::from_utf8_lossy(&run.stderr).contains("--wavlm"), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(
+        String::from_utf8_lossy(&run.stderr).contains("--wavlm"),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     // The small WavLM of the goldens encodes the speech, but 64-d features do not fit a 1024-d model.
     let config = small.with_file_name("wavlm_small_hf_config.json");
     let folder = dir.path().join("wavlm");

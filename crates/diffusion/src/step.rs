@@ -173,7 +173,8 @@ mod tests {
             let s = full.with_steps(steps).unwrap();
             let mut model = Constant(target.clone(), vec![]);
             let mut calls = 0;
-            let out = sample(&s, sampler, 32, &mut GaussianNoise::new(1), &mut model, |_| calls += 1).unwrap();
+            let out =
+                sample(&s, sampler, 32, &mut GaussianNoise::new(1), &mut model, |_| calls += 1).unwrap();
             assert_eq!(calls, steps);
             assert_eq!(model.1.first(), s.timestep_map.last());
             assert_eq!(model.1.last(), Some(&0));
@@ -195,7 +196,8 @@ mod tests {
     fn one_seed_repeats_two_seeds_differ() {
         let s = Schedule::cosine(1000).with_steps(10).unwrap();
         for sampler in [Sampler::Ddpm, Sampler::ddim(0.0).unwrap(), Sampler::ddim(1.0).unwrap()] {
-            let run = |seed| sample(&s, sampler, 8, &mut GaussianNoise::new(seed), &mut Shrink, |_| {}).unwrap();
+            let run =
+                |seed| sample(&s, sampler, 8, &mut GaussianNoise::new(seed), &mut Shrink, |_| {}).unwrap();
             assert_eq!(run(3), run(3), "{sampler:?}");
             assert_ne!(run(3), run(4), "{sampler:?}");
         }

@@ -96,7 +96,8 @@ impl Element for bool {
 }
 
 fn decode<R: Read>(npy: npyz::NpyFile<R>, path: &Path, member: &str) -> Result<(Vec<usize>, Raw, String)> {
-    let fmt = |message: String| Error::Format { path: path.to_path_buf(), message: format!("{member}{message}") };
+    let fmt =
+        |message: String| Error::Format { path: path.to_path_buf(), message: format!("{member}{message}") };
     if npy.order() == npyz::Order::Fortran {
         return Err(fmt(": Fortran-ordered arrays are not supported; save with C order".into()));
     }
@@ -116,7 +117,11 @@ fn decode<R: Read>(npy: npyz::NpyFile<R>, path: &Path, member: &str) -> Result<(
     Ok((shape, raw, descr))
 }
 
-fn typed<T: Element>(path: &Path, member: &str, (shape, raw, descr): (Vec<usize>, Raw, String)) -> Result<Array<T>> {
+fn typed<T: Element>(
+    path: &Path,
+    member: &str,
+    (shape, raw, descr): (Vec<usize>, Raw, String),
+) -> Result<Array<T>> {
     let data = T::convert(raw).ok_or_else(|| Error::DType {
         path: path.to_path_buf(),
         member: member.to_string(),

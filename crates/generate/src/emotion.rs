@@ -25,17 +25,21 @@ pub fn parse_emotion(spec: &str, names: &[String], intensity: f32) -> Result<Vec
     for part in spec.split(',').map(str::trim) {
         let syntax = || EmotionError::Syntax { given: spec.to_string(), part: part.to_string() };
         let (name, weight) = match part.split_once('=') {
-            Some((n, w)) => (n.trim(), w.trim().parse::<f32>().ok().filter(|w| w.is_finite()).ok_or_else(syntax)?),
+            Some((n, w)) => {
+                (n.trim(), w.trim().parse::<f32>().ok().filter(|w| w.is_finite()).ok_or_else(syntax)?)
+            }
             None => (part, 1.0),
         };
         if name.is_empty() {
             return Err(syntax());
         }
         let wanted = if name.eq_ignore_ascii_case("elderly") { "old" } else { name };
-        let index = names.iter().position(|n| n.eq_ignore_ascii_case(wanted)).ok_or_else(|| EmotionError::Unknown {
-            given: spec.to_string(),
-            name: name.to_string(),
-            known: names.join(", ").to_lowercase(),
+        let index = names.iter().position(|n| n.eq_ignore_ascii_case(wanted)).ok_or_else(|| {
+            EmotionError::Unknown {
+                given: spec.to_string(),
+                name: name.to_string(),
+                known: names.join(", ").to_lowercase(),
+            }
         })?;
         if std::mem::replace(&mut seen[index], true) {
             return Err(EmotionError::Repeated { given: spec.to_string(), name: name.to_string() });
@@ -65,7 +69,10 @@ mod tests {
     #[test]
     fn bad_specs_say_what_is_wrong() {
         let err = parse_emotion("joyful", &names(), 1.0).unwrap_err().to_string();
-        assert!(err.contains("'joyful'") && err.contains("happy, sad, neutral, old, angry, relaxed"), "{err}");
+        assert!(
+            err.contains("'joyful'") && err.contains("happy, sad, neutral, old, angry, relaxed"),
+            "{err}"
+        );
         let err = parse_emotion("happy=lots", &names(), 1.0).unwrap_err().to_string();
         assert!(err.contains("'happy=lots'"), "{err}");
         assert!(matches!(parse_emotion("sad,sad=2", &names(), 1.0), Err(EmotionError::Repeated { .. })));

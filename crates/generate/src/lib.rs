@@ -96,7 +96,11 @@ pub fn generate(
     let mut timeline = stitch::Timeline::new(plan, features);
     let mut seed = opts.first_seed.clone();
     for w in 0..plan.windows {
-        guided.set_window(&plan.slice_frames(cond.audio, cond.audio_dim, w), &plan.text(cond, config, w), &seed);
+        guided.set_window(
+            &plan.slice_frames(cond.audio, cond.audio_dim, w),
+            &plan.text(cond, config, w),
+            &seed,
+        );
         let len = features * plan.window;
         let window = diffusion::sample(&schedule, opts.sampler, len, &mut rng, &mut guided, |step| {
             progress(Progress { window: w, windows: plan.windows, step, steps: schedule.len() })
@@ -112,7 +116,10 @@ fn check(config: &model::ModelConfig, cond: &Conditions<'_>, opts: &Options) -> 
     if cond.audio_dim != config.audio.dim {
         return Err(input_error(
             "audio",
-            format!("features have {} dimensions, the checkpoint expects {}", cond.audio_dim, config.audio.dim),
+            format!(
+                "features have {} dimensions, the checkpoint expects {}",
+                cond.audio_dim, config.audio.dim
+            ),
         ));
     }
     if cond.audio.len() != cond.frames * cond.audio_dim {
@@ -123,7 +130,10 @@ fn check(config: &model::ModelConfig, cond: &Conditions<'_>, opts: &Options) -> 
             let dims = t.len() / cond.frames.max(1);
             return Err(input_error(
                 "text",
-                format!("word vectors have {dims} dimensions per frame, the checkpoint expects {}", config.text.dim),
+                format!(
+                    "word vectors have {dims} dimensions per frame, the checkpoint expects {}",
+                    config.text.dim
+                ),
             ));
         }
         (Some(_), false) => {

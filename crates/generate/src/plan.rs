@@ -21,7 +21,10 @@ impl WindowPlan {
             return Err(input_error("audio", "no frames to generate".into()));
         }
         if seed >= window {
-            return Err(input_error("seed", format!("{seed} seed frames do not fit a {window}-frame window")));
+            return Err(input_error(
+                "seed",
+                format!("{seed} seed frames do not fit a {window}-frame window"),
+            ));
         }
         let stride = window - seed;
         Ok(Self { frames, window, seed, stride, windows: frames.div_ceil(stride) })

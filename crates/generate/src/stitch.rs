@@ -22,7 +22,12 @@ pub struct Timeline {
 
 impl Timeline {
     pub fn new(plan: WindowPlan, features: usize) -> Self {
-        Self { plan, features, frames: Vec::with_capacity(plan.windows * plan.stride * features), pending: vec![] }
+        Self {
+            plan,
+            features,
+            frames: Vec::with_capacity(plan.windows * plan.stride * features),
+            pending: vec![],
+        }
     }
 
     /// Adds window `w` and returns the next window's seed (this window's last `seed` frames).
@@ -77,7 +82,10 @@ mod tests {
     #[test]
     fn transposes_to_frames_major() {
         // 2 features × 3 frames.
-        assert_eq!(frames_major(&[1.0, 2.0, 3.0, 10.0, 20.0, 30.0], 2, 3), vec![1.0, 10.0, 2.0, 20.0, 3.0, 30.0]);
+        assert_eq!(
+            frames_major(&[1.0, 2.0, 3.0, 10.0, 20.0, 30.0], 2, 3),
+            vec![1.0, 10.0, 2.0, 20.0, 3.0, 30.0]
+        );
     }
 
     #[test]

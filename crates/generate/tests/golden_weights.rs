@@ -53,7 +53,8 @@ fn seeds_repeat_and_differ_and_guidance_matters() {
     let change = base.iter().zip(&guided).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
     assert!(change > 1e-3, "guidance 2.5 changed the output by only {change}");
     let mut to_sad = options(&net, 2.5, 7);
-    to_sad.unconditional = Unconditional::Emotion(parse_emotion("sad", &net.weights.config.emotions, 1.0).unwrap());
+    to_sad.unconditional =
+        Unconditional::Emotion(parse_emotion("sad", &net.weights.config.emotions, 1.0).unwrap());
     assert_ne!(guided, run(&net, frames, &to_sad), "emotion interpolation is not the null condition");
 }
 

@@ -115,11 +115,16 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     let frames = audio.rows();
     let text = match (&args.text_features, &args.transcript, &args.vectors) {
         (Some(path), _, _) => Some(text_frames(path, frames, config.text.dim)?),
-        (None, Some(transcript), Some(vectors)) => Some(align_transcript(transcript, vectors, frames, &config)?),
+        (None, Some(transcript), Some(vectors)) => {
+            Some(align_transcript(transcript, vectors, frames, &config)?)
+        }
         _ => None,
     };
     if text.is_none() && config.variant.has_text() {
-        tracing::warn!("the {} checkpoint reads text; without --text-features it hears silence", config.variant);
+        tracing::warn!(
+            "the {} checkpoint reads text; without --text-features it hears silence",
+            config.variant
+        );
     }
     let opts = options(&args, &config, &stats)?;
     let cond = Conditions { frames, audio: &audio.data, audio_dim: audio.row_len(), text: text.as_deref() };
@@ -175,7 +180,10 @@ fn speech_features(args: &GenerateArgs, config: &ModelConfig) -> anyhow::Result<
             bail!("the checkpoint listens through {encoder}: give its weights with --wavlm");
         };
         if config.fps != 20.0 {
-            bail!("WavLM features follow the peers' 20 fps windows; the checkpoint runs at {} fps", config.fps);
+            bail!(
+                "WavLM features follow the peers' 20 fps windows; the checkpoint runs at {} fps",
+                config.fps
+            );
         }
         let wavlm = super::audio::load_wavlm(weights, None)?;
         wavlm.encode_motion_rate(&wave.samples, audio::wavlm::encode::Layer::Last, &mut |_, _| {})?
@@ -192,27 +200,41 @@ fn speech_features(args: &GenerateArgs, config: &ModelConfig) -> anyhow::Result<
 
 /// The transcript's word vectors on the motion frames (OHGesture's alignment, subword vectors for
 /// unknown words when the vectors are a fastText .bin).
-fn align_transcript(path: &Path, vectors: &Path, frames: usize, config: &ModelConfig) -> anyhow::Result<Vec<f32>> {
+fn align_transcript(
+    path: &Path,
+    vectors: &Path,
+    frames: usize,
+    config: &ModelConfig,
+) -> anyhow::Result<Vec<f32>> {
     let transcript = text::read_transcript(path, &text::ReadOptions::default())?;
     if !transcript.timed {
-        bail!("{}: the transcript has no word times; align it first (e.g. Montreal Forced Aligner)", path.display());
+        bail!(
+            "{}: the transcript has no word times; align it first (e.g. Montreal Forced Aligner)",
+            path.display()
+        );
     }
     let vectors = text::Vectors::open(vectors, &text::CachePolicy::Beside)?;
     if vectors.dim() != config.text.dim {
         bail!("--vectors: {} dimensions, the checkpoint expects {}", vectors.dim(), config.text.dim);
     }
     let oov = if vectors.subwords().is_some() { text::Oov::Subword } else { text::Oov::Zeros };
-    let options = text::AlignOptions { fps: config.fps, n_frames: frames, oov, lookup: text::Lookup::Fallback };
+    let options =
+        text::AlignOptions { fps: config.fps, n_frames: frames, oov, lookup: text::Lookup::Fallback };
     Ok(text::align(&transcript.words, &vectors, &options)?.data)
 }
 
 fn read_frames(path: &Path, option: &str) -> anyhow::Result<fileio::Array<f32>> {
-    let array: fileio::Array<f32> = fileio::read_npy(path).with_context(|| format!("{option}"))?;
+    let array: fileio::Array<f32> = fileio::read_npy(path).with_context(|| option.to_string())?;
     if array.shape.len() != 2 || array.rows() == 0 {
         bail!("{option} {}: expected a (frames, dim) array, found shape {:?}", path.display(), array.shape);
     }
     if let Some(i) = array.data.iter().position(|v| !v.is_finite()) {
-        bail!("{option} {}: value {} at frame {} is not finite", path.display(), array.data[i], i / array.row_len());
+        bail!(
+            "{option} {}: value {} at frame {} is not finite",
+            path.display(),
+            array.data[i],
+            i / array.row_len()
+        );
     }
     Ok(array)
 }
@@ -221,10 +243,17 @@ fn read_frames(path: &Path, option: &str) -> anyhow::Result<fileio::Array<f32>> 
 fn text_frames(path: &Path, frames: usize, dim: usize) -> anyhow::Result<Vec<f32>> {
     let text = read_frames(path, "--text-features")?;
     if text.row_len() != dim {
-        bail!("--text-features {}: {} dimensions per frame, the checkpoint expects {dim}", path.display(), text.row_len());
+        bail!(
+            "--text-features {}: {} dimensions per frame, the checkpoint expects {dim}",
+            path.display(),
+            text.row_len()
+        );
     }
     if text.rows() != frames {
-        tracing::warn!("--text-features has {} frames, the audio {frames}: cut or padded with silence", text.rows());
+        tracing::warn!(
+            "--text-features has {} frames, the audio {frames}: cut or padded with silence",
+            text.rows()
+        );
     }
     let mut data = text.data;
     data.resize(frames * dim, 0.0);
@@ -245,7 +274,15 @@ fn options(args: &GenerateArgs, config: &ModelConfig, stats: &Stats) -> anyhow::
         Some(path) => seed_from_bvh(path, config, stats)?,
         None => mean_pose_seed(stats, config.network.seed_frames)?,
     };
-    Ok(Options { sampler, steps: args.steps, guidance: args.guidance, unconditional, emotion, first_seed, seed: args.seed })
+    Ok(Options {
+        sampler,
+        steps: args.steps,
+        guidance: args.guidance,
+        unconditional,
+        emotion,
+        first_seed,
+        seed: args.seed,
+    })
 }
 
 /// The mean pose as a real, still pose: the statistics' mean with its 6-d rotations orthonormalised and
@@ -260,19 +297,32 @@ fn mean_pose_seed(stats: &Stats, seed_frames: usize) -> anyhow::Result<Vec<f32>>
 /// The last seed frames of a BVH at the model's rate, normalised (the first frame repeated if short).
 fn seed_from_bvh(path: &Path, config: &ModelConfig, stats: &Stats) -> anyhow::Result<Vec<f32>> {
     let bvh = Bvh::read(path, ReadOptions::default())?;
-    let encoded = encode_bvh(&bvh, FrameRate::Fps(config.fps)).with_context(|| format!("--seed-motion {}", path.display()))?;
+    let encoded = encode_bvh(&bvh, FrameRate::Fps(config.fps))
+        .with_context(|| format!("--seed-motion {}", path.display()))?;
     let n = config.network.seed_frames;
-    let rows: Vec<usize> = (0..n).map(|k| (encoded.frames + k).saturating_sub(n).min(encoded.frames - 1)).collect();
-    let picked: Vec<f64> = rows.iter().flat_map(|&r| encoded.values[r * DIMS..(r + 1) * DIMS].iter().copied()).collect();
+    let rows: Vec<usize> =
+        (0..n).map(|k| (encoded.frames + k).saturating_sub(n).min(encoded.frames - 1)).collect();
+    let picked: Vec<f64> =
+        rows.iter().flat_map(|&r| encoded.values[r * DIMS..(r + 1) * DIMS].iter().copied()).collect();
     Ok(stats.normalise(&picked)?.iter().map(|&v| v as f32).collect())
 }
 
 /// Denormalises and decodes to a BVH that lasts as long as the audio: `frames / model fps` seconds at
 /// `--fps` (the last pose held for the final fraction of a model frame).
-fn to_bvh(normalised: &[f32], stats: &Stats, config: &ModelConfig, args: &GenerateArgs) -> anyhow::Result<Bvh> {
+fn to_bvh(
+    normalised: &[f32],
+    stats: &Stats,
+    config: &ModelConfig,
+    args: &GenerateArgs,
+) -> anyhow::Result<Bvh> {
     let values: Vec<f64> = normalised.iter().map(|&v| f64::from(v)).collect();
     let raw = stats.denormalise(&values)?;
-    let opts = DecodeOptions { input_fps: config.fps, output_fps: args.fps, smooth: !args.no_smooth, repeat_frames: args.repeat_frames };
+    let opts = DecodeOptions {
+        input_fps: config.fps,
+        output_fps: args.fps,
+        smooth: !args.no_smooth,
+        repeat_frames: args.repeat_frames,
+    };
     let mut bvh = decode(&raw, &opts)?;
     let want = (normalised.len() / DIMS) as f64 * args.fps / config.fps;
     let want = want.round() as usize;

@@ -1,0 +1,24 @@
+//! Speech input for ohgesture.
+//!
+//! * [`load`]: WAV (hound) and FLAC (symphonia) decoding, mono mix, resampling to 16 kHz (rubato),
+//!   optional EBU R128 loudness normalisation, with a duration limit.
+//! * [`spectral`]: librosa-exact STFT, Slaney mel filterbank, `power_to_db` and MFCC (f64).
+//! * [`onset`]: librosa's `onset_strength` and `onset_detect` (for beat-consistency metrics).
+//! * [`acoustic`]: cheap per-frame features (log-mel, MFCC, energy, pitch, onsets) for live use.
+//! * [`wavlm`]: WavLM-Large in plain Rust (gemm), with the peers' windowing.
+
+pub mod acoustic;
+mod decode;
+mod decode_symphonia;
+mod error;
+pub mod loudness;
+mod mat;
+pub mod onset;
+mod resample;
+pub mod spectral;
+pub mod wavlm;
+
+pub use decode::{decode, load, Decoded, LoadOptions, Waveform};
+pub use error::{Error, Result};
+pub use mat::Mat;
+pub use resample::resample;

@@ -1,0 +1,188 @@
+//! `ohgesture eval`: metrics and a report for generated motion against reference motion, and the
+//! Fréchet distance of two feature sets.
+
+use anyhow::{bail, Context};
+use clap::{Args as ClapArgs, Subcommand};
+use eval::report::{evaluate_dirs, write_report, ReportConfig};
+use eval::windows::WindowSpec;
+use std::path::{Path, PathBuf};
+
+/// Evaluate generated motion against reference motion (pairs BVH files by name).
+///
+/// Example: ohgesture eval --reference data/test --generated out/ -o report
+#[derive(ClapArgs)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct Args {
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// Folder of reference takes (`NAME.bvh`, speech as `NAME.wav` beside them).
+    #[arg(long)]
+    reference: Option<PathBuf>,
+    /// Folder of generated takes, named like the reference ones.
+    #[arg(long)]
+    generated: Option<PathBuf>,
+    /// Output folder for report.json and report.html.
+    #[arg(short, long, default_value = "report")]
+    output: PathBuf,
+    /// Folder searched first for `NAME.wav` (then the reference and generated folders).
+    #[arg(long)]
+    audio: Option<PathBuf>,
+    /// Raw-space FGD window length in frames.
+    #[arg(long, default_value_t = WindowSpec::GENEA_30.frames)]
+    window: usize,
+    /// Raw-space FGD window stride in frames.
+    #[arg(long, default_value_t = WindowSpec::GENEA_30.stride)]
+    stride: usize,
+    /// A feature extractor checkpoint (from `eval train-extractor`): adds latent FGD and emotion accuracy.
+    #[arg(long)]
+    extractor: Option<PathBuf>,
+    /// Print the report JSON on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Fréchet distance between two feature sets (rows are samples), e.g. FGD of extractor features.
+    ///
+    /// Example: ohgesture eval frechet real.npy generated.npy --json
+    Frechet {
+        /// First feature set: a 2-d .npy (samples × dims), any numeric dtype.
+        a: PathBuf,
+        /// Second feature set with the same number of columns.
+        b: PathBuf,
+        /// Print JSON on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Fit the FGD feature extractor (and emotion classifier) to reference takes; writes a JSON checkpoint.
+    ///
+    /// Example: ohgesture eval train-extractor --reference data/train -o extractor.json --latent 32
+    TrainExtractor {
+        /// Folder of reference `.bvh` takes (emotion from names like `001_Neutral_0_x_1_0.bvh`).
+        #[arg(long)]
+        reference: PathBuf,
+        /// Checkpoint to write (JSON: joints, fps, window, normalisation, components, classifier).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Latent size.
+        #[arg(long, default_value_t = 32)]
+        latent: usize,
+        /// Window length in frames.
+        #[arg(long, default_value_t = WindowSpec::GENEA_30.frames)]
+        window: usize,
+        /// Window stride in frames.
+        #[arg(long, default_value_t = WindowSpec::GENEA_30.stride)]
+        stride: usize,
+        /// Print a JSON summary on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    match args.command {
+        Some(Command::Frechet { a, b, json }) => frechet(&a, &b, json),
+        Some(Command::TrainExtractor { reference, output, latent, window, stride, json }) => {
+            train_extractor(&reference, &output, latent, window_spec(window, stride)?, json)
+        }
+        None => report(args),
+    }
+}
+
+fn window_spec(frames: usize, stride: usize) -> anyhow::Result<WindowSpec> {
+    if frames < 2 || stride == 0 {
+        bail!("--window must be at least 2 frames and --stride at least 1 (got {frames} and {stride})");
+    }
+    Ok(WindowSpec { frames, stride })
+}
+
+fn train_extractor(
+    reference: &Path,
+    output: &Path,
+    latent: usize,
+    window: WindowSpec,
+    json: bool,
+) -> anyhow::Result<()> {
+    let ex = eval::extractor::Extractor::train_from_dir(reference, window, latent)
+        .with_context(|| format!("fitting the extractor to {}", reference.display()))?;
+    ex.save(output).with_context(|| format!("writing {}", output.display()))?;
+    let labels = ex.classifier.as_ref().map(|c| c.labels.clone()).unwrap_or_default();
+    if json {
+        let out = serde_json::json!({
+            "output": output, "latent": ex.latent(), "fps": ex.fps, "window": ex.window,
+            "explained_variance": ex.explained_variance, "classifier_labels": labels,
+        });
+        println!("{out}");
+    } else {
+        println!(
+            "wrote {} ({}-d latent, {} fps, classifier labels {:?})",
+            output.display(),
+            ex.latent(),
+            ex.fps,
+            labels
+        );
+    }
+    Ok(())
+}
+
+fn read_features(path: &Path) -> anyhow::Result<fileio::Array<f64>> {
+    let array =
+        fileio::read_npy::<f64>(path).with_context(|| format!("reading features {}", path.display()))?;
+    if array.shape.len() != 2 {
+        bail!("{}: expected a 2-d array (samples × dims), got shape {:?}", path.display(), array.shape);
+    }
+    Ok(array)
+}
+
+fn frechet(a: &Path, b: &Path, json: bool) -> anyhow::Result<()> {
+    let (fa, fb) = (read_features(a)?, read_features(b)?);
+    if fa.row_len() != fb.row_len() {
+        bail!("{} has {} columns but {} has {}", a.display(), fa.row_len(), b.display(), fb.row_len());
+    }
+    let f =
+        eval::frechet::frechet_distance_of_samples(&fa.data, fa.rows(), &fb.data, fb.rows(), fa.row_len())
+            .with_context(|| format!("Fréchet distance of {} and {}", a.display(), b.display()))?;
+    if json {
+        let out = serde_json::json!({
+            "distance": f.distance,
+            "mean_term": f.mean_term,
+            "cov_term": f.cov_term,
+            "eps_fallback": f.eps_fallback,
+            "rows_a": fa.rows(),
+            "rows_b": fb.rows(),
+            "dims": fa.row_len(),
+        });
+        println!("{out}");
+    } else {
+        println!("{}", f.distance);
+    }
+    Ok(())
+}
+
+fn report(args: Args) -> anyhow::Result<()> {
+    let (Some(reference), Some(generated)) = (args.reference, args.generated) else {
+        bail!("eval needs --reference DIR and --generated DIR (or a subcommand; see --help)");
+    };
+    let config = ReportConfig {
+        window: window_spec(args.window, args.stride)?,
+        audio_dir: args.audio,
+        ..ReportConfig::default()
+    };
+    let extractor = match &args.extractor {
+        Some(p) => {
+            Some(eval::extractor::Extractor::load(p).with_context(|| format!("loading {}", p.display()))?)
+        }
+        None => None,
+    };
+    let report = evaluate_dirs(&reference, &generated, &config, extractor.as_ref())
+        .with_context(|| format!("evaluating {} against {}", generated.display(), reference.display()))?;
+    let (json_path, html_path) = write_report(&report, &args.output)
+        .with_context(|| format!("writing the report to {}", args.output.display()))?;
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        println!("{} pairs; wrote {} and {}", report.pairs.len(), json_path.display(), html_path.display());
+    }
+    Ok(())
+}

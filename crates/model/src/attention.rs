@@ -1,0 +1,165 @@
+//! The position-dependent parts of the network: the rotary rotation, the causal local attention
+//! (PEERS.md §A.5–A.6) and the transformer's multi-head self-attention.
+
+use crate::kernels::{matmul, softmax, Mat, MatMut};
+use rayon::prelude::*;
+
+/// GPT-NeoX "rotate-half" rotary rotation of every `head`-wide slice of each `width`-wide token row, the
+/// token in row r having position `first_position + r`. `inv_freq` has `head / 2` entries.
+pub fn rotary(x: &mut [f32], width: usize, head: usize, inv_freq: &[f32], first_position: usize) {
+    let half = head / 2;
+    let mut cos = vec![0.0f32; half];
+    let mut sin = vec![0.0f32; half];
+    for (r, row) in x.chunks_exact_mut(width).enumerate() {
+        let p = (first_position + r) as f32;
+        for j in 0..half {
+            let angle = p * inv_freq[j];
+            (sin[j], cos[j]) = angle.sin_cos();
+        }
+        for h in row.chunks_exact_mut(head) {
+            let (x1, x2) = h.split_at_mut(half);
+            for j in 0..half {
+                let (a, b) = (x1[j], x2[j]);
+                x1[j] = a * cos[j] - b * sin[j];
+                x2[j] = b * cos[j] + a * sin[j];
+            }
+        }
+    }
+}
+
+/// The vendored `local_attention` with `causal=True, look_backward=1, look_forward=0`, no projections:
+/// q = k = v = `x` (`frames × width` rows, `width / head` heads). Query p of window w sees the keys of
+/// windows w−1 and w up to p. Window 0's "previous window" is padding of value −1, removed only by the
+/// key mask, exactly as in the peers; `mask` (one flag per frame, true = keep) is that key mask.
+pub fn local_attention(x: &[f32], out: &mut [f32], width: usize, head: usize, window: usize, mask: &[bool]) {
+    let keys = LocalKeys { x, width, head, window, mask };
+    let block = QUERY_BLOCK.div_ceil(window) * window;
+    out.par_chunks_mut(block * width).enumerate().for_each(|(bi, out_block)| {
+        let mut scores = vec![0.0f32; 2 * window];
+        for (i, o_row) in out_block.chunks_exact_mut(width).enumerate() {
+            for h0 in (0..width).step_by(head) {
+                keys.query(bi * block + i, h0, &mut o_row[h0..h0 + head], &mut scores);
+            }
+        }
+    });
+}
+
+/// The shared q = k = v tokens of [`local_attention`].
+struct LocalKeys<'a> {
+    x: &'a [f32],
+    width: usize,
+    head: usize,
+    window: usize,
+    mask: &'a [bool],
+}
+
+impl LocalKeys<'_> {
+    fn row(&self, k: usize, h0: usize) -> &[f32] {
+        &self.x[k * self.width + h0..k * self.width + h0 + self.head]
+    }
+
+    /// Query `q` of the head starting at channel `h0` into `o`; `scores` has 2·window slots.
+    fn query(&self, q: usize, h0: usize, o: &mut [f32], scores: &mut [f32]) {
+        let scale = (self.head as f32).powf(-0.5);
+        let window = self.window;
+        let w = q / window;
+        let qv = self.row(q, h0);
+        // Slot j < window: the previous window (padding for w = 0); else the current window.
+        let key_of = |slot: usize| (w * window + slot).checked_sub(window);
+        for (slot, s) in scores.iter_mut().enumerate() {
+            *s = match key_of(slot) {
+                Some(k) if k <= q && self.mask[k] => {
+                    qv.iter().zip(self.row(k, h0)).map(|(a, b)| a * b).sum::<f32>() * scale
+                }
+                _ => -f32::MAX,
+            };
+        }
+        softmax(scores);
+        o.fill(0.0);
+        for (slot, &p) in scores.iter().enumerate() {
+            match key_of(slot) {
+                _ if p == 0.0 => {}
+                Some(k) => o.iter_mut().zip(self.row(k, h0)).for_each(|(o, v)| *o += p * v),
+                None => o.iter_mut().for_each(|o| *o -= p),
+            }
+        }
+    }
+}
+
+/// Query rows per parallel task of the attentions.
+const QUERY_BLOCK: usize = 45;
+
+/// Multi-head scaled dot-product self-attention of one sequence: `qkv` holds `tokens` rows of
+/// `[q | k | v]` (each `width` wide), the heads' outputs go to `out` (`tokens × width`); `scores` is
+/// scratch of at least `tokens²`. Blocks of query rows run in parallel.
+pub fn self_attention(qkv: &[f32], out: &mut [f32], width: usize, heads: usize, scores: &mut [f32]) {
+    let tokens = qkv.len() / (3 * width);
+    let head = width / heads;
+    let scale = (head as f32).powf(-0.5);
+    let out_blocks = out.par_chunks_mut(QUERY_BLOCK * width);
+    let score_blocks = scores[..tokens * tokens].par_chunks_mut(QUERY_BLOCK * tokens);
+    out_blocks.zip(score_blocks).enumerate().for_each(|(bi, (out_block, s))| {
+        let rows = out_block.len() / width;
+        let first = bi * QUERY_BLOCK * 3 * width;
+        for h in 0..heads {
+            let q = Mat::rows(&qkv[first + h * head..], rows, head, 3 * width);
+            let k_t = Mat { data: &qkv[width + h * head..], rows: head, cols: tokens, rs: 1, cs: 3 * width };
+            matmul(MatMut::rows(s, rows, tokens, tokens), q, k_t, false);
+            for row in s.chunks_exact_mut(tokens) {
+                row.iter_mut().for_each(|v| *v *= scale);
+                softmax(row);
+            }
+            let v = Mat::rows(&qkv[2 * width + h * head..], tokens, head, 3 * width);
+            let dst = MatMut::rows(&mut out_block[h * head..], rows, head, width);
+            matmul(dst, Mat::rows(s, rows, tokens, tokens), v, false);
+        }
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rotary_position_zero_is_identity_and_rotation_keeps_norm() {
+        let inv: Vec<f32> = (0..2).map(|j| 1.0 / 10000f32.powf(2.0 * j as f32 / 4.0)).collect();
+        let mut x = vec![1.0, 2.0, 3.0, 4.0, 1.0, 2.0, 3.0, 4.0];
+        rotary(&mut x, 4, 4, &inv, 0);
+        assert_eq!(&x[..4], &[1.0, 2.0, 3.0, 4.0]);
+        // Row 1 (position 1): pair (x[j], x[j+2]) rotated by angle inv[j].
+        let (s, c) = 1f32.sin_cos();
+        assert!((x[4] - (1.0 * c - 3.0 * s)).abs() < 1e-6 && (x[6] - (3.0 * c + 1.0 * s)).abs() < 1e-6);
+        let n0: f32 = [1.0f32, 3.0].iter().map(|v| v * v).sum();
+        assert!((x[4] * x[4] + x[6] * x[6] - n0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn local_attention_is_causal_and_windowed() {
+        // 1 head of width 2, window 2, 6 frames; query 0 sees only itself, so its output is its value.
+        let x: Vec<f32> = (0..12).map(|i| (i as f32 * 0.37).sin()).collect();
+        let mut out = vec![0.0; 12];
+        local_attention(&x, &mut out, 2, 2, 2, &[true; 6]);
+        assert!((out[0] - x[0]).abs() < 1e-6 && (out[1] - x[1]).abs() < 1e-6);
+        // Changing frame 5 changes nothing before it; changing frame 1 changes frames 1..3 only
+        // (frame 4 is in window 2, which looks back at window 1 = frames 2, 3).
+        for (changed, affected) in [(5usize, 5..6), (1, 1..4)] {
+            let mut y = x.clone();
+            y[changed * 2] += 1.0;
+            let mut out2 = vec![0.0; 12];
+            local_attention(&y, &mut out2, 2, 2, 2, &[true; 6]);
+            for f in 0..6 {
+                let moved = (out2[2 * f] - out[2 * f]).abs() + (out2[2 * f + 1] - out[2 * f + 1]).abs() > 0.0;
+                assert_eq!(moved, affected.contains(&f), "frame {f} after changing {changed}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_fully_masked_query_averages_the_padding_as_the_peers_do() {
+        let x = vec![0.5f32, 0.25];
+        let mut out = vec![0.0; 2];
+        local_attention(&x, &mut out, 1, 1, 1, &[false, true]);
+        // Query 0: two slots, padding (−1) and itself, both masked → uniform → (−1 + 0.5)/2.
+        assert!((out[0] + 0.25).abs() < 1e-7, "{out:?}");
+    }
+}

@@ -1,0 +1,265 @@
+//! The denoiser G(x_t, t, c) → x̂0 of PEERS.md §A.4, batched, without autodiff, on reused buffers.
+
+use crate::attention::{local_attention, rotary, self_attention};
+use crate::kernels::{gelu, layer_norm, matmul, silu, Mat, MatMut};
+use crate::weights::{Linear, Weights};
+use crate::{Error, Result};
+
+/// One batch of network inputs, in the peers' layouts (C order). `B` = batch, `F` = frames.
+#[derive(Clone, Copy)]
+pub struct Inputs<'a> {
+    pub batch: usize,
+    pub frames: usize,
+    /// Noisy motion x_t, `(B, features, 1, F)`.
+    pub x: &'a [f32],
+    /// Diffusion timestep per sample (0-based, below the timestep table size).
+    pub t: &'a [i64],
+    /// Seed motion, `(B, features, 1, seed_frames)`.
+    pub seed: &'a [f32],
+    /// Emotion weights, `(B, emotions)`.
+    pub style: &'a [f32],
+    /// Audio features, `(B, F, audio_dim)`.
+    pub audio: &'a [f32],
+    /// Word vectors, `(B, F, text_dim)`; required by text variants, rejected by `dsg`.
+    pub text: Option<&'a [f32]>,
+    /// Local-attention key mask, `(B, F)`, true = keep; `None` = all true (as at inference).
+    pub mask_local: Option<&'a [bool]>,
+}
+
+/// Scratch buffers of one forward pass, reused between diffusion steps (allocated for the largest
+/// batch and frame count seen).
+#[derive(Default)]
+pub struct Workspace {
+    cond: Vec<f32>,
+    tmp: Vec<f32>,
+    fused: Vec<f32>,
+    local: Vec<f32>,
+    h: Vec<f32>,
+    qkv: Vec<f32>,
+    attn: Vec<f32>,
+    ff: Vec<f32>,
+    scores: Vec<f32>,
+}
+
+fn grow(v: &mut Vec<f32>, n: usize) -> &mut [f32] {
+    if v.len() < n {
+        v.resize(n, 0.0);
+    }
+    &mut v[..n]
+}
+
+/// The network: weights plus the forward pass.
+pub struct Denoiser {
+    pub weights: Weights,
+}
+
+impl Denoiser {
+    pub fn new(weights: Weights) -> Self {
+        Self { weights }
+    }
+
+    /// Checks every input's length and value ranges against the configuration.
+    pub fn check(&self, inp: &Inputs<'_>) -> Result<()> {
+        let c = &self.weights.config;
+        let n = &c.network;
+        let (b, f) = (inp.batch, inp.frames);
+        let expect = |name: &str, got: usize, want: usize, layout: &str| {
+            if got == want {
+                Ok(())
+            } else {
+                Err(Error::input(name, format!("{got} values, expected {want} = {layout}")))
+            }
+        };
+        if f == 0 || f % n.local_window != 0 {
+            return Err(Error::input(
+                "x",
+                format!("{f} frames is not a positive multiple of the local window {}", n.local_window),
+            ));
+        }
+        expect("x", inp.x.len(), b * n.features * f, &format!("({b}, {}, 1, {f})", n.features))?;
+        expect("t", inp.t.len(), b, &format!("({b},)"))?;
+        expect(
+            "seed",
+            inp.seed.len(),
+            b * n.features * n.seed_frames,
+            &format!("({b}, {}, 1, {})", n.features, n.seed_frames),
+        )?;
+        expect("style", inp.style.len(), b * c.styles(), &format!("({b}, {})", c.styles()))?;
+        expect("audio", inp.audio.len(), b * f * c.audio.dim, &format!("({b}, {f}, {})", c.audio.dim))?;
+        match (inp.text, c.variant.has_text()) {
+            (Some(text), true) => {
+                expect("text", text.len(), b * f * c.text.dim, &format!("({b}, {f}, {})", c.text.dim))?
+            }
+            (None, true) => {
+                return Err(Error::input("text", format!("the {} variant needs word vectors", c.variant)))
+            }
+            (Some(_), false) => return Err(Error::input("text", "the dsg variant has no text input")),
+            (None, false) => {}
+        }
+        if let Some(m) = inp.mask_local {
+            expect("mask_local", m.len(), b * f, &format!("({b}, {f})"))?;
+        }
+        if let Some(t) = inp.t.iter().find(|&&t| t < 0 || t as usize >= n.timestep_table) {
+            return Err(Error::input("t", format!("timestep {t} outside 0..{}", n.timestep_table)));
+        }
+        Ok(())
+    }
+
+    /// x̂0 for each sample into `out` `(B, features, 1, F)`. Samples with `uncond[b]` get the null
+    /// condition c∅ (emotion embedding and seed zeroed, PEERS.md §A.3 `force_mask`).
+    pub fn forward(
+        &self,
+        inp: &Inputs<'_>,
+        uncond: &[bool],
+        ws: &mut Workspace,
+        out: &mut [f32],
+    ) -> Result<()> {
+        self.check(inp)?;
+        let n = &self.weights.config.network;
+        if uncond.len() != inp.batch {
+            return Err(Error::input(
+                "uncond",
+                format!("{} flags for a batch of {}", uncond.len(), inp.batch),
+            ));
+        }
+        if out.len() != inp.x.len() {
+            return Err(Error::input("out", format!("{} values, expected {}", out.len(), inp.x.len())));
+        }
+        let (b, f, d) = (inp.batch, inp.frames, n.latent);
+        let tokens = f + 1;
+        self.condition(inp, uncond, ws);
+        self.fused_input(inp, ws);
+        let w = &self.weights;
+        let head = d / n.local_heads;
+        let local = grow(&mut ws.local, b * f * d);
+        let fused_width = w.fuse.d_in;
+        w.fuse.apply(Mat::rows(&ws.fused, b * f, fused_width, fused_width), MatMut::rows(local, b * f, d, d));
+        let h = grow(&mut ws.h, b * tokens * d);
+        let all_true = vec![true; f];
+        for s in 0..b {
+            let mask = inp.mask_local.map_or(&all_true[..], |m| &m[s * f..(s + 1) * f]);
+            let frames_in = &mut local[s * f * d..(s + 1) * f * d];
+            rotary(frames_in, d, head, &w.inv_freq, 0);
+            let seq = &mut h[s * tokens * d..(s + 1) * tokens * d];
+            seq[..d].copy_from_slice(&ws.cond[s * d..(s + 1) * d]);
+            local_attention(frames_in, &mut seq[d..], d, head, n.local_window, mask);
+            rotary(&mut seq[d..], d, head, &w.inv_freq, 1);
+        }
+        for layer in 0..w.layers.len() {
+            self.encoder_layer(layer, b, tokens, ws);
+        }
+        let rows = grow(&mut ws.tmp, f * n.features);
+        for s in 0..b {
+            let seq = &ws.h[(s * tokens + 1) * d..(s + 1) * tokens * d];
+            w.output.apply(Mat::rows(seq, f, d, d), MatMut::rows(rows, f, n.features, n.features));
+            // (F, features) rows → the peers' feature-major (features, 1, F).
+            let dst = &mut out[s * n.features * f..(s + 1) * n.features * f];
+            for (frame, row) in rows.chunks_exact(n.features).enumerate() {
+                for (feat, &v) in row.iter().enumerate() {
+                    dst[feat * f + frame] = v;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The condition token emb_t + [style ‖ seed] per sample into `ws.cond` `(B, latent)`.
+    fn condition(&self, inp: &Inputs<'_>, uncond: &[bool], ws: &mut Workspace) {
+        let w = &self.weights;
+        let n = &w.config.network;
+        let (b, d) = (inp.batch, n.latent);
+        let pe = grow(&mut ws.tmp, 2 * b * d);
+        let (pe, hidden) = pe.split_at_mut(b * d);
+        for (s, &t) in inp.t.iter().enumerate() {
+            let t = t as usize;
+            pe[s * d..(s + 1) * d].copy_from_slice(&w.timestep_table[t * d..(t + 1) * d]);
+        }
+        w.time1.apply(Mat::rows(pe, b, d, d), MatMut::rows(hidden, b, d, d));
+        silu(hidden);
+        let cond = grow(&mut ws.cond, b * d);
+        w.time2.apply(Mat::rows(hidden, b, d, d), MatMut::rows(cond, b, d, d));
+        let (styles, seed_in) = (w.config.styles(), n.features * n.seed_frames);
+        let mut emb = vec![0.0f32; d];
+        for s in 0..b {
+            let (style, seed) = emb.split_at_mut(n.style_latent);
+            if uncond[s] {
+                style.fill(0.0);
+                seed.copy_from_slice(&w.seed.b);
+            } else {
+                let one = |l: &Linear, x: &[f32], dst: &mut [f32], k: usize| {
+                    l.apply(Mat::rows(x, 1, k, k), MatMut::rows(dst, 1, l.d_out, l.d_out))
+                };
+                one(&w.style, &inp.style[s * styles..(s + 1) * styles], style, styles);
+                one(&w.seed, &inp.seed[s * seed_in..(s + 1) * seed_in], seed, seed_in);
+            }
+            cond[s * d..(s + 1) * d].iter_mut().zip(&emb).for_each(|(c, e)| *c += e);
+        }
+    }
+
+    /// `[cond ‖ x_t·W_in ‖ audio·W_a (+ text·W_t)]` per frame into `ws.fused` `(B·F, 2·latent + audio latent)`.
+    fn fused_input(&self, inp: &Inputs<'_>, ws: &mut Workspace) {
+        let w = &self.weights;
+        let n = &w.config.network;
+        let (b, f, d, a) = (inp.batch, inp.frames, n.latent, n.audio_latent);
+        let width = w.fuse.d_in;
+        let fused = grow(&mut ws.fused, b * f * width);
+        for s in 0..b {
+            for r in 0..f {
+                fused[(s * f + r) * width..][..d].copy_from_slice(&ws.cond[s * d..(s + 1) * d]);
+            }
+            let x = &inp.x[s * n.features * f..(s + 1) * n.features * f];
+            let x_frames = Mat { data: x, rows: f, cols: n.features, rs: 1, cs: f };
+            w.input.apply(x_frames, MatMut::rows(&mut fused[s * f * width + d..], f, d, width));
+        }
+        let rows = b * f;
+        let audio_dst = MatMut::rows(&mut fused[2 * d..], rows, a, width);
+        w.audio.apply(Mat::rows(inp.audio, rows, w.audio.d_in, w.audio.d_in), audio_dst);
+        if let (Some(text_lin), Some(text)) = (&w.text, inp.text) {
+            let dst = MatMut::rows(&mut fused[2 * d..], rows, a, width);
+            text_lin.apply_add(Mat::rows(text, rows, text_lin.d_in, text_lin.d_in), dst);
+        }
+    }
+
+    /// One post-norm encoder layer over `ws.h` `(B·tokens, latent)`, in place.
+    fn encoder_layer(&self, index: usize, b: usize, tokens: usize, ws: &mut Workspace) {
+        let w = &self.weights;
+        let n = &w.config.network;
+        let l = &w.layers[index];
+        let d = n.latent;
+        let rows = b * tokens;
+        let attn = grow(&mut ws.attn, rows * d);
+        if w.config.variant.attends_over_time() {
+            let qkv = grow(&mut ws.qkv, rows * 3 * d);
+            l.in_proj.apply(Mat::rows(&ws.h, rows, d, d), MatMut::rows(qkv, rows, 3 * d, 3 * d));
+            let scores = grow(&mut ws.scores, tokens * tokens);
+            for s in 0..b {
+                let seq = &qkv[s * tokens * 3 * d..(s + 1) * tokens * 3 * d];
+                self_attention(seq, &mut attn[s * tokens * d..(s + 1) * tokens * d], d, n.heads, scores);
+            }
+        } else {
+            // One key per query: softmax is 1, so attention returns the token's own value projection.
+            let mut dst = MatMut::rows(attn, rows, d, d);
+            dst.fill_rows(&l.in_proj.b[2 * d..]);
+            let v_w = Mat::rows(&l.in_proj.w[2 * d..], d, d, l.in_proj.ld);
+            matmul(dst, Mat::rows(&ws.h, rows, d, d), v_w, true);
+        }
+        let sum = grow(&mut ws.tmp, rows * d);
+        residual(sum, &ws.h[..rows * d], &l.out_proj, attn);
+        layer_norm(sum, d, &l.norm1, n.layer_norm_eps);
+        ws.h[..rows * d].copy_from_slice(sum);
+        let ff = grow(&mut ws.ff, rows * n.ff);
+        l.linear1.apply(Mat::rows(&ws.h, rows, d, d), MatMut::rows(ff, rows, n.ff, n.ff));
+        gelu(ff);
+        let sum = &mut ws.tmp[..rows * d];
+        residual(sum, &ws.h[..rows * d], &l.linear2, ff);
+        layer_norm(sum, d, &l.norm2, n.layer_norm_eps);
+        ws.h[..rows * d].copy_from_slice(sum);
+    }
+}
+
+/// `sum = x + y·W + b` (the residual branch before a LayerNorm).
+fn residual(sum: &mut [f32], x: &[f32], lin: &Linear, y: &[f32]) {
+    let rows = x.len() / lin.d_out;
+    sum.copy_from_slice(x);
+    lin.apply_add(Mat::rows(y, rows, lin.d_in, lin.d_in), MatMut::rows(sum, rows, lin.d_out, lin.d_out));
+}

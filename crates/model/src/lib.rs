@@ -1,0 +1,23 @@
+//! The DiffuseStyleGesture / OHGesture denoiser G(x_t, t, c) → x̂0 (PEERS.md §A) and its checkpoints.
+//!
+//! * [`ModelConfig`] / [`Variant`]: `config.toml`, every dimension, defaults = the published models.
+//! * [`checkpoint`]: PyTorch `.pt` (a safe unpickler of our own), safetensors, the DSG ↔ OHGesture key
+//!   map, checkpoint folders.
+//! * [`Weights`] → [`Denoiser`]: the batched CPU forward pass (the `gemm` crate for every product),
+//!   buffers reused through a [`Workspace`].
+
+mod attention;
+pub mod checkpoint;
+mod config;
+mod denoiser;
+mod error;
+mod kernels;
+mod tensor;
+mod weights;
+
+pub use checkpoint::Checkpoint;
+pub use config::{Audio, ModelConfig, Network, Text, Variant, EMOTIONS};
+pub use denoiser::{Denoiser, Inputs, Workspace};
+pub use error::{Error, Result};
+pub use tensor::{Tensor, TensorMap};
+pub use weights::{EncoderLayer, LayerNorm, Linear, Weights};

@@ -1,0 +1,227 @@
+//! Parity of the forward pass with the peers' PyTorch outputs (golden/MANIFEST.md §1–2, max |Δ| ≤ 1e-4),
+//! loading the golden weights directly and again after a round trip through a checkpoint folder.
+
+use fileio::{fixture, Npz};
+use model::{Checkpoint, Denoiser, Inputs, Variant, Workspace};
+use std::path::Path;
+
+const TOL: f32 = 1e-4;
+
+/// The arrays of a golden forward case.
+struct Case {
+    batch: usize,
+    x: Vec<f32>,
+    t: Vec<i64>,
+    seed: Vec<f32>,
+    style: Vec<f32>,
+    audio: Vec<f32>,
+    text: Option<Vec<f32>>,
+    mask: Vec<bool>,
+}
+
+impl Case {
+    fn read(npz: &mut Npz) -> Self {
+        let x = npz.array::<f32>("x").unwrap();
+        Case {
+            batch: x.shape[0],
+            x: x.data,
+            t: npz.array::<i64>("t").unwrap().data,
+            seed: npz.array::<f32>("seed").unwrap().data,
+            style: npz.array::<f32>("style").unwrap().data,
+            audio: npz.array::<f32>("audio").unwrap().data,
+            text: npz.contains("text").then(|| npz.array::<f32>("text").unwrap().data),
+            mask: npz.array::<bool>("mask_local").unwrap().data,
+        }
+    }
+
+    fn inputs(&self) -> Inputs<'_> {
+        Inputs {
+            batch: self.batch,
+            frames: 88,
+            x: &self.x,
+            t: &self.t,
+            seed: &self.seed,
+            style: &self.style,
+            audio: &self.audio,
+            text: self.text.as_deref(),
+            mask_local: Some(&self.mask),
+        }
+    }
+}
+
+/// A golden output member as C-order f32. The peers' outputs are permuted torch tensors that numpy saves
+/// Fortran-ordered, which `fileio` does not read, so they are read with npyz and reordered here.
+fn golden(path: &Path, name: &str) -> Vec<f32> {
+    let mut npz = npyz::npz::NpzArchive::open(path).unwrap();
+    let npy = npz.by_name(name).unwrap().unwrap_or_else(|| panic!("{}: no {name}", path.display()));
+    let shape: Vec<usize> = npy.shape().iter().map(|&d| d as usize).collect();
+    let fortran = npy.order() == npyz::Order::Fortran;
+    let data: Vec<f32> = npy.into_vec().unwrap();
+    if !fortran {
+        return data;
+    }
+    (0..data.len())
+        .map(|c| {
+            let (mut rest, mut f, mut step) = (c, 0, 1);
+            let mut strides_f = Vec::with_capacity(shape.len());
+            for &n in &shape {
+                strides_f.push(step);
+                step *= n;
+            }
+            for (k, &n) in shape.iter().enumerate().rev() {
+                f += (rest % n) * strides_f[k];
+                rest /= n;
+            }
+            data[f]
+        })
+        .collect()
+}
+
+fn max_diff(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
+}
+
+fn run(net: &Denoiser, case: &Case, uncond: bool, ws: &mut Workspace) -> Vec<f32> {
+    let mut out = vec![0.0; case.x.len()];
+    net.forward(&case.inputs(), &vec![uncond; case.batch], ws, &mut out).unwrap();
+    out
+}
+
+fn assert_close(name: &str, got: &[f32], want: &[f32]) {
+    let d = max_diff(got, want);
+    eprintln!("{name}: max |Δ| = {d:e}");
+    assert!(d <= TOL, "{name}: max |Δ| = {d:e} > {TOL:e}");
+    assert!(want.iter().any(|v| v.abs() > 0.1), "{name}: the golden is trivially small");
+}
+
+/// Checks `out` (and `out_uncond` where `uncond` names it) of every `(file, expected member)` pair.
+fn check_cases(net: &Denoiser, cases: &[(&Path, &str, Option<&str>)]) {
+    let mut ws = Workspace::default();
+    for (path, out_name, uncond_name) in cases {
+        let mut npz = Npz::open(path).unwrap();
+        let case = Case::read(&mut npz);
+        let label = format!("{}:{out_name}", path.display());
+        assert_close(&label, &run(net, &case, false, &mut ws), &golden(path, out_name));
+        if let Some(u) = uncond_name {
+            let label = format!("{}:{u}", path.display());
+            assert_close(&label, &run(net, &case, true, &mut ws), &golden(path, u));
+        }
+    }
+}
+
+#[test]
+fn dsg_forward_matches_pytorch_from_pt_and_after_convert() {
+    let (Some(pt), Some(c1), Some(c2)) = (
+        fixture("golden/dsg_random_init_state_dict.pt"),
+        fixture("golden/dsg_forward_case1_b1.npz"),
+        fixture("golden/dsg_forward_case2_b2.npz"),
+    ) else {
+        return;
+    };
+    let ckpt = Checkpoint::load(&pt, None).unwrap();
+    assert_eq!(ckpt.config.variant, Variant::Dsg);
+    let dir = tempfile::tempdir().unwrap();
+    ckpt.save_folder(dir.path()).unwrap();
+    let cases = [(c1.as_path(), "out", Some("out_uncond")), (c2.as_path(), "out", Some("out_uncond"))];
+    check_cases(&ckpt.denoiser().unwrap(), &cases);
+    let converted = Checkpoint::load(dir.path(), None).unwrap();
+    assert_eq!(converted.config.variant, Variant::Dsg);
+    check_cases(&converted.denoiser().unwrap(), &cases);
+}
+
+#[test]
+fn ohgesture_compat_matches_pytorch_per_sample_from_safetensors_and_after_convert() {
+    let (Some(st), Some(c1), Some(c2)) = (
+        fixture("golden/ohg_random_init.safetensors"),
+        fixture("golden/ohg_forward_case1_b1.npz"),
+        fixture("golden/ohg_forward_case2_b2_batchmix.npz"),
+    ) else {
+        return;
+    };
+    let ckpt = Checkpoint::load(&st, None).unwrap();
+    assert_eq!(
+        ckpt.config.variant,
+        Variant::OhgestureCompat,
+        "a bare OHGesture checkpoint is the compat variant"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    ckpt.save_folder(dir.path()).unwrap();
+    // Batch 2 through the compat variant never mixes samples: it matches each sample run alone.
+    let cases = [(c1.as_path(), "out", Some("out_uncond")), (c2.as_path(), "out_per_sample_b1", None)];
+    check_cases(&ckpt.denoiser().unwrap(), &cases);
+    let converted = Checkpoint::load(dir.path(), None).unwrap();
+    assert_eq!(converted.config.variant, Variant::OhgestureCompat);
+    check_cases(&converted.denoiser().unwrap(), &cases);
+}
+
+#[test]
+fn guidance_pair_as_one_batch_equals_two_passes() {
+    let (Some(pt), Some(c1)) =
+        (fixture("golden/dsg_random_init_state_dict.pt"), fixture("golden/dsg_forward_case1_b1.npz"))
+    else {
+        return;
+    };
+    let net = Checkpoint::load(&pt, None).unwrap().denoiser().unwrap();
+    let mut npz = Npz::open(&c1).unwrap();
+    let one = Case::read(&mut npz);
+    let twice = |v: &[f32]| [v, v].concat();
+    let pair = Case {
+        batch: 2,
+        x: twice(&one.x),
+        t: vec![one.t[0]; 2],
+        seed: twice(&one.seed),
+        style: twice(&one.style),
+        audio: twice(&one.audio),
+        text: None,
+        mask: [one.mask.clone(), one.mask.clone()].concat(),
+    };
+    let mut out = vec![0.0; pair.x.len()];
+    net.forward(&pair.inputs(), &[false, true], &mut Workspace::default(), &mut out).unwrap();
+    let half = one.x.len();
+    assert_close("pair:cond", &out[..half], &golden(&c1, "out"));
+    assert_close("pair:uncond", &out[half..], &golden(&c1, "out_uncond"));
+}
+
+#[test]
+fn text_changes_the_output_of_text_variants() {
+    let (Some(st), Some(c1)) =
+        (fixture("golden/ohg_random_init.safetensors"), fixture("golden/ohg_forward_case1_b1.npz"))
+    else {
+        return;
+    };
+    let mut npz = Npz::open(&c1).unwrap();
+    let case = Case::read(&mut npz);
+    let silent = Case { text: Some(vec![0.0; case.text.as_ref().unwrap().len()]), ..Case::read(&mut npz) };
+    let mut ws = Workspace::default();
+    for variant in [Variant::OhgestureCompat, Variant::Ohgesture] {
+        let net = Checkpoint::load(&st, Some(variant)).unwrap().denoiser().unwrap();
+        let d = max_diff(&run(&net, &case, false, &mut ws), &run(&net, &silent, false, &mut ws));
+        assert!(d > 1e-2, "{variant}: text changed the output by only {d:e}");
+    }
+}
+
+#[test]
+fn attention_over_time_differs_from_per_token_and_reaches_the_past_only_through_time() {
+    let (Some(st), Some(c1)) =
+        (fixture("golden/ohg_random_init.safetensors"), fixture("golden/ohg_forward_case1_b1.npz"))
+    else {
+        return;
+    };
+    let mut npz = Npz::open(&c1).unwrap();
+    let case = Case::read(&mut npz);
+    // Perturb frame 60 of x_t: the per-token model changes frames 60..=76 only (PEERS.md §A.5), the
+    // temporal one changes every frame.
+    let mut poked = Case::read(&mut npz);
+    for feat in 0..1141 {
+        poked.x[feat * 88 + 60] += 1.0;
+    }
+    let mut ws = Workspace::default();
+    let changed_frames = |variant: Variant, ws: &mut Workspace| -> Vec<usize> {
+        let net = Checkpoint::load(&st, Some(variant)).unwrap().denoiser().unwrap();
+        let (a, b) = (run(&net, &case, false, ws), run(&net, &poked, false, ws));
+        (0..88).filter(|&f| (0..1141).any(|d| (a[d * 88 + f] - b[d * 88 + f]).abs() > 1e-6)).collect()
+    };
+    assert_eq!(changed_frames(Variant::OhgestureCompat, &mut ws), (60..=76).collect::<Vec<_>>());
+    assert_eq!(changed_frames(Variant::Ohgesture, &mut ws), (0..88).collect::<Vec<_>>());
+}
