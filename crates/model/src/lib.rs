@@ -6,12 +6,12 @@
 //! * [`Weights`] → [`Denoiser`]: the batched CPU forward pass (the `gemm` crate for every product),
 //!   buffers reused through a [`Workspace`].
 
-mod attention;
+pub mod attention;
 pub mod checkpoint;
 mod config;
 mod denoiser;
 mod error;
-mod kernels;
+pub mod kernels;
 mod tensor;
 mod weights;
 
