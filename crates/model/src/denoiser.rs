@@ -26,6 +26,27 @@ pub struct Inputs<'a> {
     pub mask_local: Option<&'a [bool]>,
 }
 
+impl<'a> Inputs<'a> {
+    /// Sample `s` of the batch as a batch of one (lengths already checked).
+    fn sample(&self, s: usize) -> Inputs<'a> {
+        let part = |v: &'a [f32]| {
+            let n = v.len() / self.batch;
+            &v[s * n..(s + 1) * n]
+        };
+        Inputs {
+            batch: 1,
+            frames: self.frames,
+            x: part(self.x),
+            t: &self.t[s..s + 1],
+            seed: part(self.seed),
+            style: part(self.style),
+            audio: part(self.audio),
+            text: self.text.map(part),
+            mask_local: self.mask_local.map(|m| &m[s * self.frames..(s + 1) * self.frames]),
+        }
+    }
+}
+
 /// Scratch buffers of one forward pass, reused between diffusion steps (allocated for the largest
 /// batch and frame count seen).
 #[derive(Default)]
@@ -39,6 +60,8 @@ pub struct Workspace {
     attn: Vec<f32>,
     ff: Vec<f32>,
     scores: Vec<f32>,
+    /// One workspace per sample where a batch is split across threads.
+    samples: Vec<Workspace>,
 }
 
 fn grow(v: &mut Vec<f32>, n: usize) -> &mut [f32] {
@@ -115,7 +138,6 @@ impl Denoiser {
         out: &mut [f32],
     ) -> Result<()> {
         self.check(inp)?;
-        let n = &self.weights.config.network;
         if uncond.len() != inp.batch {
             return Err(Error::input(
                 "uncond",
@@ -125,6 +147,35 @@ impl Denoiser {
         if out.len() != inp.x.len() {
             return Err(Error::input("out", format!("{} values, expected {}", out.len(), inp.x.len())));
         }
+        if inp.batch > 1 {
+            return self.forward_split(inp, uncond, ws, out);
+        }
+        self.forward_batch(inp, uncond, ws, out);
+        Ok(())
+    }
+
+    /// A batch as one thread task per sample: the samples share no work, so this scales without the
+    /// synchronisation of splitting every product (the guidance pair is the common batch of two).
+    fn forward_split(
+        &self,
+        inp: &Inputs<'_>,
+        uncond: &[bool],
+        ws: &mut Workspace,
+        out: &mut [f32],
+    ) -> Result<()> {
+        use rayon::prelude::*;
+        ws.samples.resize_with(inp.batch, Workspace::default);
+        let per_sample = out.len() / inp.batch;
+        out.par_chunks_mut(per_sample)
+            .zip(ws.samples.par_iter_mut())
+            .enumerate()
+            .for_each(|(s, (o, w))| self.forward_batch(&inp.sample(s), &uncond[s..s + 1], w, o));
+        Ok(())
+    }
+
+    /// The pass over checked inputs.
+    fn forward_batch(&self, inp: &Inputs<'_>, uncond: &[bool], ws: &mut Workspace, out: &mut [f32]) {
+        let n = &self.weights.config.network;
         let (b, f, d) = (inp.batch, inp.frames, n.latent);
         let tokens = f + 1;
         self.condition(inp, uncond, ws);
@@ -160,7 +211,6 @@ impl Denoiser {
                 }
             }
         }
-        Ok(())
     }
 
     /// The condition token emb_t + [style ‖ seed] per sample into `ws.cond` `(B, latent)`.
@@ -231,7 +281,7 @@ impl Denoiser {
         if w.config.variant.attends_over_time() {
             let qkv = grow(&mut ws.qkv, rows * 3 * d);
             l.in_proj.apply(Mat::rows(&ws.h, rows, d, d), MatMut::rows(qkv, rows, 3 * d, 3 * d));
-            let scores = grow(&mut ws.scores, tokens * tokens);
+            let scores = grow(&mut ws.scores, d * tokens);
             for s in 0..b {
                 let seq = &qkv[s * tokens * 3 * d..(s + 1) * tokens * 3 * d];
                 self_attention(seq, &mut attn[s * tokens * d..(s + 1) * tokens * d], d, n.heads, scores);
