@@ -6,8 +6,6 @@ use audio::spectral::{
 };
 use fileio::Npz;
 
-mod common;
-
 fn f64s(npz: &mut Npz, name: &str) -> Vec<f64> {
     npz.array::<f64>(name).unwrap().data
 }
@@ -41,7 +39,8 @@ fn mel_and_mfcc_match_librosa() {
 
     let power = stft_power(&y, 2048, 512);
     assert_eq!((power.rows, power.cols), (1025, 836));
-    let (shape, want) = common::npz_f32_c_order(&path, "stft_power");
+    let golden = Npz::open(&path).unwrap().array::<f64>("stft_power").unwrap();
+    let (shape, want) = (golden.shape, golden.data);
     assert_eq!(shape, vec![1025, 836]);
     assert_close("stft_power (f32 golden)", &power.data, &want, 1e-4, 1e-6 * max_abs(&want));
 

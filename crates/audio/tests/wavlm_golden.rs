@@ -5,8 +5,6 @@ use audio::wavlm::{canonical_name, WavLm, WavLmConfig};
 use fileio::Npz;
 use std::path::Path;
 
-mod common;
-
 const ATOL: f32 = 1e-4;
 
 fn assert_close(name: &str, got: &[f32], want: &[f32]) {
@@ -51,7 +49,8 @@ fn check(model: &WavLm, io: &mut Npz, io_path: &Path, tag: &str, frames: usize) 
     for (k, h) in out.hidden_states.iter().enumerate() {
         assert_close(&format!("{tag} hidden_states[{k}]"), &h.data, &hidden.data[k * per..(k + 1) * per]);
     }
-    let (shape, dsg) = common::npz_f32_c_order(io_path, &format!("dsg_wav2wavlm_{tag}_88"));
+    let golden = Npz::open(io_path).unwrap().array::<f64>(&format!("dsg_wav2wavlm_{tag}_88")).unwrap();
+    let (shape, dsg) = (golden.shape, golden.data);
     assert_eq!(shape, vec![1, 88, 64]);
     let dsg: Vec<f32> = dsg.into_iter().map(|v| v as f32).collect();
     let interp = interpolate_align_corners(&out.last_hidden_state, 88);

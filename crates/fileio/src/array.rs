@@ -98,9 +98,7 @@ impl Element for bool {
 fn decode<R: Read>(npy: npyz::NpyFile<R>, path: &Path, member: &str) -> Result<(Vec<usize>, Raw, String)> {
     let fmt =
         |message: String| Error::Format { path: path.to_path_buf(), message: format!("{member}{message}") };
-    if npy.order() == npyz::Order::Fortran {
-        return Err(fmt(": Fortran-ordered arrays are not supported; save with C order".into()));
-    }
+    let fortran = npy.order() == npyz::Order::Fortran;
     let shape: Vec<usize> = npy.shape().iter().map(|&d| d as usize).collect();
     let descr = npy.dtype().descr();
     let io = |e: std::io::Error| fmt(format!(": {e}"));
@@ -114,7 +112,42 @@ fn decode<R: Read>(npy: npyz::NpyFile<R>, path: &Path, member: &str) -> Result<(
         "'|b1'" => Raw::Bool(npy.into_vec().map_err(io)?),
         other => return Err(fmt(format!(": unsupported dtype {other}"))),
     };
+    let raw = if fortran { raw.fortran_to_c(&shape) } else { raw };
     Ok((shape, raw, descr))
+}
+
+impl Raw {
+    /// The values of a Fortran-ordered (first axis fastest) array of `shape`, in C order.
+    fn fortran_to_c(self, shape: &[usize]) -> Raw {
+        fn permute<T: Copy>(file: Vec<T>, shape: &[usize]) -> Vec<T> {
+            // Fortran stride of each axis; the C index is walked last axis fastest.
+            let mut strides = Vec::with_capacity(shape.len());
+            let mut step = 1;
+            for &n in shape {
+                strides.push(step);
+                step *= n;
+            }
+            (0..file.len())
+                .map(|c| {
+                    let (mut rest, mut offset) = (c, 0);
+                    for (&n, &stride) in shape.iter().zip(&strides).rev() {
+                        offset += (rest % n) * stride;
+                        rest /= n;
+                    }
+                    file[offset]
+                })
+                .collect()
+        }
+        match self {
+            Raw::F32(v) => Raw::F32(permute(v, shape)),
+            Raw::F64(v) => Raw::F64(permute(v, shape)),
+            Raw::I64(v) => Raw::I64(permute(v, shape)),
+            Raw::I32(v) => Raw::I32(permute(v, shape)),
+            Raw::U32(v) => Raw::U32(permute(v, shape)),
+            Raw::U8(v) => Raw::U8(permute(v, shape)),
+            Raw::Bool(v) => Raw::Bool(permute(v, shape)),
+        }
+    }
 }
 
 fn typed<T: Element>(
@@ -217,6 +250,35 @@ mod tests {
         assert_eq!(wide.row(1)[0], 3.25);
         let err = read_npy::<bool>(&path).unwrap_err().to_string();
         assert!(err.contains("a.npy") && err.contains("bool"), "{err}");
+    }
+
+    /// numpy saves permuted tensors in Fortran order; they read back in C order.
+    #[test]
+    fn fortran_order_reads_as_c_order() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("f.npy");
+        let mut file = std::io::BufWriter::new(File::create(&path).unwrap());
+        let mut w = npyz::WriteOptions::new()
+            .default_dtype()
+            .shape(&[2, 3, 2])
+            .order(npyz::Order::Fortran)
+            .writer(&mut file)
+            .begin_nd()
+            .unwrap();
+        // Element (i, j, k) = 100i + 10j + k, pushed first axis fastest.
+        for k in 0..2 {
+            for j in 0..3 {
+                for i in 0..2 {
+                    w.push(&((100 * i + 10 * j + k) as f32)).unwrap();
+                }
+            }
+        }
+        w.finish().unwrap();
+        drop(file);
+        let a: Array<f32> = read_npy(&path).unwrap();
+        assert_eq!(a.shape, vec![2, 3, 2]);
+        let want: Vec<f32> = [0, 1, 10, 11, 20, 21, 100, 101, 110, 111, 120, 121].map(|v| v as f32).to_vec();
+        assert_eq!(a.data, want);
     }
 
     #[test]

@@ -49,32 +49,9 @@ impl Case {
     }
 }
 
-/// A golden output member as C-order f32. The peers' outputs are permuted torch tensors that numpy saves
-/// Fortran-ordered, which `fileio` does not read, so they are read with npyz and reordered here.
+/// A golden output member as C-order f32 (the peers' outputs are permuted tensors, saved Fortran-ordered).
 fn golden(path: &Path, name: &str) -> Vec<f32> {
-    let mut npz = npyz::npz::NpzArchive::open(path).unwrap();
-    let npy = npz.by_name(name).unwrap().unwrap_or_else(|| panic!("{}: no {name}", path.display()));
-    let shape: Vec<usize> = npy.shape().iter().map(|&d| d as usize).collect();
-    let fortran = npy.order() == npyz::Order::Fortran;
-    let data: Vec<f32> = npy.into_vec().unwrap();
-    if !fortran {
-        return data;
-    }
-    (0..data.len())
-        .map(|c| {
-            let (mut rest, mut f, mut step) = (c, 0, 1);
-            let mut strides_f = Vec::with_capacity(shape.len());
-            for &n in &shape {
-                strides_f.push(step);
-                step *= n;
-            }
-            for (k, &n) in shape.iter().enumerate().rev() {
-                f += (rest % n) * strides_f[k];
-                rest /= n;
-            }
-            data[f]
-        })
-        .collect()
+    fileio::Npz::open(path).unwrap().array::<f32>(name).unwrap().data
 }
 
 fn max_diff(a: &[f32], b: &[f32]) -> f32 {
