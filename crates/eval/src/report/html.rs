@@ -62,6 +62,14 @@ fn summary_table(html: &mut String, r: &Report) {
         r.config.beat.sigma_s, r.config.beat.order
     );
     row(html, &["Beat consistency".into(), opt(r.bc_reference), opt(r.bc_generated), bc_note]);
+    let shift_note = format!(
+        "the same motion against its speech moved by {:.0}% of the take (lower = follows the speech)",
+        100.0 * r.config.shift_fraction
+    );
+    row(
+        html,
+        &["BC, shifted speech".into(), opt(r.bc_reference_shifted), opt(r.bc_generated_shifted), shift_note],
+    );
     row(
         html,
         &[

@@ -32,6 +32,10 @@ pub struct ReportConfig {
     pub window: WindowSpec,
     /// Where `<name>.wav` is looked for first (then the reference and generated folders).
     pub audio_dir: Option<PathBuf>,
+    /// The mismatched-speech baseline: beat consistency is also computed against the take's onsets
+    /// moved circularly by this fraction of its length (a motion that follows its speech scores lower
+    /// there; one that ignores it scores the same).
+    pub shift_fraction: f64,
 }
 
 impl Default for ReportConfig {
@@ -41,6 +45,7 @@ impl Default for ReportConfig {
             bins: Bins::ZEGGS_CM,
             window: WindowSpec::GENEA_30,
             audio_dir: None,
+            shift_fraction: 0.5,
         }
     }
 }
@@ -56,6 +61,9 @@ pub struct PairMetrics {
     pub audio: Option<PathBuf>,
     pub bc_reference: Option<f64>,
     pub bc_generated: Option<f64>,
+    /// BC against the time-shifted onsets (`ReportConfig::shift_fraction`).
+    pub bc_reference_shifted: Option<f64>,
+    pub bc_generated_shifted: Option<f64>,
     /// Mean squared position difference, squared length units (cm² for ZeroEGGS).
     pub mse: f64,
     pub jerk_reference: f64,
@@ -96,6 +104,9 @@ pub struct Report {
     /// Length-weighted mean BC over pairs with audio.
     pub bc_reference: Option<f64>,
     pub bc_generated: Option<f64>,
+    /// The same against time-shifted onsets: the gap to the unshifted BC is what follows the speech.
+    pub bc_reference_shifted: Option<f64>,
+    pub bc_generated_shifted: Option<f64>,
     /// `(emotion, mean MSE, takes)`.
     pub mse_per_emotion: Vec<(String, f64, usize)>,
     /// Names present on only one side (not evaluated).
@@ -268,6 +279,8 @@ pub fn evaluate(pairs: &[PairInput], config: &ReportConfig, extractor: Option<&E
         acceleration_generated: stat(&|m| m.acceleration_generated),
         bc_reference: weighted(&|m| m.bc_reference),
         bc_generated: weighted(&|m| m.bc_generated),
+        bc_reference_shifted: weighted(&|m| m.bc_reference_shifted),
+        bc_generated_shifted: weighted(&|m| m.bc_generated_shifted),
         mse_per_emotion: per_emotion.means(),
         unpaired: Vec::new(),
         fgd_latent,
@@ -292,6 +305,8 @@ fn pair_metrics(
         audio: pair.audio.clone(),
         bc_reference: None,
         bc_generated: None,
+        bc_reference_shifted: None,
+        bc_generated_shifted: None,
         mse: position_mse(g, r)?,
         jerk_reference: average_jerk(r)?,
         jerk_generated: average_jerk(g)?,
@@ -305,8 +320,13 @@ fn pair_metrics(
         let onsets = onset_times_s(&samples, 0..end.min(samples.len()))?;
         // The reference take's mean speed normalises both (EMAGE uses one training-set mean for all).
         let mean = mean_speeds(&joint_speeds(ur)?, ur.joints);
-        let bc_r = beat_consistency(ur, 0..ur.frames, &onsets, Some(&mean), &config.beat)?;
-        let bc_g = beat_consistency(ug, 0..ug.frames, &onsets, Some(&mean), &config.beat)?;
+        let bc = |p: &Positions, onsets: &[f64]| {
+            beat_consistency(p, 0..p.frames, onsets, Some(&mean), &config.beat)
+        };
+        let (bc_r, bc_g) = (bc(ur, &onsets)?, bc(ug, &onsets)?);
+        let shifted = shift_circularly(&onsets, r.frames as f64 / r.fps, config.shift_fraction);
+        m.bc_reference_shifted = Some(bc(ur, &shifted)?.score);
+        m.bc_generated_shifted = Some(bc(ug, &shifted)?.score);
         let wrist = ZEGGS_UPPER_BODY.iter().position(|j| *j == "RightHand").expect("listed joint");
         let seconds = |b: &[usize]| b.iter().map(|&f| f as f64 / r.fps).collect();
         m.timeline = Some(BeatTimeline {
@@ -319,6 +339,14 @@ fn pair_metrics(
         m.bc_generated = Some(bc_g.score);
     }
     Ok(m)
+}
+
+/// Event times in `[0, duration_s)` moved later by `fraction` of the duration, wrapping around, sorted.
+fn shift_circularly(times_s: &[f64], duration_s: f64, fraction: f64) -> Vec<f64> {
+    let shift = duration_s * fraction;
+    let mut out: Vec<f64> = times_s.iter().map(|t| (t + shift).rem_euclid(duration_s)).collect();
+    out.sort_by(f64::total_cmp);
+    out
 }
 
 /// Raw-space FGD over z-normalised windows (statistics of the reference takes).
