@@ -41,6 +41,8 @@ enum Command {
     Denoise(cmd::model::DenoiseArgs),
     /// Turn a PyTorch .pt (or safetensors) checkpoint into a checkpoint folder.
     Convert(cmd::model::ConvertArgs),
+    /// Build a training dataset from a ZeroEGGS-layout folder: features, statistics, windows (incremental).
+    Prepare(cmd::prepare::PrepareArgs),
     /// Evaluate generated motion against reference motion (metrics, report), or `eval frechet A B`.
     Eval(cmd::eval::Args),
 }
@@ -57,6 +59,7 @@ fn main() -> ExitCode {
         Command::Denoise(a) => cmd::model::denoise(a),
         Command::Convert(a) => cmd::model::convert(a),
         Command::Eval(a) => cmd::eval::run(a),
+        Command::Prepare(a) => cmd::prepare::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
