@@ -73,6 +73,10 @@ impl TakeCache {
         Ok(Self { dir })
     }
 
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
     fn entry_path(&self, take: &str) -> PathBuf {
         self.dir.join(format!("{take}.json"))
     }

@@ -137,6 +137,7 @@ pub fn prepare(options: &PrepareOptions) -> Result<Report> {
     }
     std::fs::create_dir_all(&options.output).map_err(crate::error::io_at(&options.output))?;
     let cache = TakeCache::new(&options.output)?;
+    remove_leftovers(&[options.output.as_path(), cache.dir()]);
     let features_started = Instant::now();
     let prepared = run_takes(&corpus.takes, &cache, options)?;
     let feature_seconds = features_started.elapsed().as_secs_f64();
@@ -198,6 +199,20 @@ fn check_options(o: &PrepareOptions) -> Result<()> {
         return Err(Error::Options("--jobs must be at least 1".into()));
     }
     Ok(())
+}
+
+/// Removes the temporary files of an atomic write that a killed run (SIGKILL, power loss) left behind.
+fn remove_leftovers(dirs: &[&Path]) {
+    let leftovers = dirs.iter().filter_map(|d| std::fs::read_dir(d).ok()).flatten().filter_map(|e| e.ok());
+    for entry in leftovers {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if name.starts_with(".ohgesture-") && name.ends_with(".tmp") {
+            tracing::info!("removing {}, left by an interrupted run", entry.path().display());
+            if let Err(e) = std::fs::remove_file(entry.path()) {
+                tracing::warn!("{}: {e}", entry.path().display());
+            }
+        }
+    }
 }
 
 fn validation_flags(options: &PrepareOptions) -> Result<ValidationFlags> {

@@ -228,10 +228,14 @@ fn broken_datasets_and_inputs_give_clear_errors() {
         bytes.len() - 8
     );
     assert!(err.contains("train.audio.f32") && err.contains(&expected), "{err}");
-    // prepare repairs it from the cache without recomputing features.
+    // prepare repairs it from the cache without recomputing features, and removes what a killed run
+    // left behind.
+    let leftover = out.join("cache").join(".ohgesture-killed.tmp");
+    std::fs::write(&leftover, b"half").unwrap();
     let repaired = prepare(&options(&zeggs, &out)).unwrap();
     assert_eq!((repaired.rebuilt, repaired.shards_written), (0, true));
     assert_eq!(std::fs::read(&shard).unwrap(), bytes);
+    assert!(!leftover.exists());
 
     let manifest = out.join("manifest.json");
     std::fs::write(&manifest, "{\"format\": \"ohgesture-dataset\", \"clips\": [").unwrap();
@@ -293,4 +297,46 @@ fn a_cropped_real_take() {
     assert_eq!(report.train.windows, window_count(clip.frames, 88, 10));
     check_windows_match_the_takes(&zeggs, &dataset);
     println!("prepare on 6 s of the real take: {:.0} frames/s", report.rebuilt_frames_per_second);
+}
+
+/// The WavLM path, with a tiny randomly initialised WavLM (real weights are not in the fixtures).
+#[test]
+fn wavlm_features_are_the_encoders_own() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (zeggs, out) = (tmp.path().join("zeggs"), tmp.path().join("dataset"));
+    std::fs::create_dir(&zeggs).unwrap();
+    write_take(&zeggs, "011_Happy_0_x_1_0", 5.0, 2).unwrap();
+    let config = audio::wavlm::WavLmConfig {
+        hidden_size: 16,
+        num_hidden_layers: 1,
+        num_attention_heads: 2,
+        intermediate_size: 32,
+        conv_dim: vec![8; 7],
+        num_conv_pos_embeddings: 4,
+        num_conv_pos_embedding_groups: 2,
+        ..audio::wavlm::WavLmConfig::large()
+    };
+    let model = std::sync::Arc::new(audio::wavlm::WavLm::random(config, 7).unwrap());
+    let mut opts = options(&zeggs, &out);
+    opts.features.audio = data::AudioEncoder::Wavlm {
+        model: model.clone(),
+        name: "wavlm-tiny".into(),
+        identity: "random 7".into(),
+    };
+    let report = prepare(&opts).unwrap();
+    assert_eq!((report.audio.encoder.as_str(), report.audio.dim), ("wavlm-tiny", 16));
+
+    let dataset = Dataset::open(&out).unwrap();
+    let wave = audio::load(&zeggs.join("011_Happy_0_x_1_0.wav"), &Default::default()).unwrap();
+    let expected =
+        model.encode_motion_rate(&wave.samples, audio::wavlm::encode::Layer::Last, &mut |_, _| {}).unwrap();
+    assert_eq!(dataset.windows(Split::Train), 2);
+    let w = dataset.window(Split::Train, 1);
+    assert_eq!(w.audio, &expected.data[10 * 16..98 * 16]);
+    assert!(w.audio.iter().any(|&x| x != 0.0));
+
+    // Another encoder is another option: every take is rebuilt.
+    let other = data::AudioEncoder::Wavlm { model, name: "wavlm-tiny".into(), identity: "random 8".into() };
+    opts.features.audio = other;
+    assert_eq!(prepare(&opts).unwrap().rebuilt, 1);
 }
