@@ -4,6 +4,8 @@
 //! word vectors) and, written last as the commit point, `NAME.json`: a [`CacheEntry`] with the input
 //! stamps, the key they hash to and the shapes. All are written atomically, so an interrupted run leaves
 //! either a complete entry or none, and the next run computes only what is missing or changed.
+//! Entries of takes no longer in the corpus are kept (a take skipped for a while is not recomputed
+//! when it comes back); delete `cache/` to reclaim their space.
 
 use crate::error::{Error, Result};
 use crate::inputs::{sha256_parts, FileStamp};

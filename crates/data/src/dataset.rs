@@ -131,3 +131,12 @@ fn open_split(dir: &Path, manifest: &Manifest, split: Split) -> Result<SplitShar
         clips: (0..manifest.clips.len()).filter(|&c| manifest.clips[c].split == split).collect(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_dataset_can_feed_worker_threads() {
+        fn send_sync<T: Send + Sync>() {}
+        send_sync::<super::Dataset>();
+    }
+}

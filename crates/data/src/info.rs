@@ -100,4 +100,11 @@ mod tests {
         let err = ValidationFlags::parse("validation,anim_bvh\nTRUE\n", path).unwrap_err().to_string();
         assert!(err.starts_with("info.csv:2: 1 fields"), "{err}");
     }
+
+    proptest::proptest! {
+        #[test]
+        fn any_text_parses_or_fails_without_panicking(text in "(anim_bvh,validation\n)?[a-zA-Z0-9_.,\n ]{0,200}") {
+            let _ = ValidationFlags::parse(&text, Path::new("info.csv"));
+        }
+    }
 }

@@ -282,4 +282,14 @@ mod tests {
             Err(Error::NoFolder { .. })
         ));
     }
+
+    proptest::proptest! {
+        #[test]
+        fn any_stem_parses_consistently(stem in "[A-Za-z0-9_]{0,30}") {
+            if let Some(n) = TakeName::parse(&stem) {
+                proptest::prop_assert_eq!(stem.split('_').nth(1), Some(n.style.as_str()));
+                proptest::prop_assert!(stem.starts_with(&n.base));
+            }
+        }
+    }
 }
