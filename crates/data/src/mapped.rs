@@ -2,7 +2,7 @@
 
 use crate::error::{io_at, Error, Result};
 use memmap2::Mmap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 // The files hold little-endian f32 and are viewed in place.
 #[cfg(target_endian = "big")]
@@ -14,7 +14,6 @@ compile_error!(
 #[derive(Debug)]
 pub struct MappedF32 {
     map: Option<Mmap>,
-    path: PathBuf,
 }
 
 impl MappedF32 {
@@ -34,7 +33,7 @@ impl MappedF32 {
             // modified in place, so the mapped bytes do not change while mapped.
             Some(unsafe { Mmap::map(&file) }.map_err(io_at(path))?)
         };
-        Ok(Self { map, path: path.into() })
+        Ok(Self { map })
     }
 
     /// The values.
@@ -44,10 +43,6 @@ impl MappedF32 {
             Some(m) => bytemuck::cast_slice(&m[..]),
             None => &[],
         }
-    }
-
-    pub fn path(&self) -> &Path {
-        &self.path
     }
 }
 
