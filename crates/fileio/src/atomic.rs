@@ -18,8 +18,12 @@ where
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
-    let mut tmp =
-        tempfile::Builder::new().prefix(".ohgesture-").suffix(".tmp").tempfile_in(dir).map_err(io_err)?;
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".ohgesture-").suffix(".tmp");
+    // A normal file's mode (0644 less the umask), not the private 0600 of a temporary file.
+    #[cfg(unix)]
+    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o644));
+    let mut tmp = builder.tempfile_in(dir).map_err(io_err)?;
     {
         let mut w = std::io::BufWriter::new(tmp.as_file_mut());
         fill(&mut w).map_err(io_err)?;
@@ -33,6 +37,18 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[cfg(unix)]
+    #[test]
+    fn outputs_are_readable_by_others() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.txt");
+        write_atomic(&path, b"x").unwrap();
+        let mode = std::fs::metadata(&path).unwrap().permissions().mode();
+        assert_eq!(mode & 0o600, 0o600, "{mode:o}");
+        assert_ne!(mode & 0o044, 0, "{mode:o}");
+    }
 
     #[test]
     fn failed_write_keeps_previous_file() {
