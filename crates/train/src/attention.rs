@@ -1,0 +1,236 @@
+//! The attentions of the denoiser with their probabilities saved, their backward passes, and the transpose
+//! of the rotary rotation. One call handles one sample; callers run samples in parallel.
+//!
+//! Forward arithmetic follows `model::attention` operation for operation, so the tape reproduces
+//! `Denoiser::forward`.
+
+use model::kernels::{matmul, softmax, Mat, MatMut};
+
+/// The rotary rotation of `model::attention::rotary` (sign +1) or its transpose, the rotation by the
+/// opposite angle (sign −1), which is its backward pass.
+pub fn rotate(x: &mut [f32], width: usize, head: usize, inv_freq: &[f32], first_position: usize, sign: f32) {
+    let half = head / 2;
+    let mut cos = vec![0.0f32; half];
+    let mut sin = vec![0.0f32; half];
+    for (r, row) in x.chunks_exact_mut(width).enumerate() {
+        let p = (first_position + r) as f32;
+        for j in 0..half {
+            let angle = p * inv_freq[j];
+            (sin[j], cos[j]) = angle.sin_cos();
+            sin[j] *= sign;
+        }
+        for h in row.chunks_exact_mut(head) {
+            let (x1, x2) = h.split_at_mut(half);
+            for j in 0..half {
+                let (a, b) = (x1[j], x2[j]);
+                x1[j] = a * cos[j] - b * sin[j];
+                x2[j] = b * cos[j] + a * sin[j];
+            }
+        }
+    }
+}
+
+/// Shape of the causal local attention of one sample: q = k = v = `frames × width` rows, heads of `head`
+/// channels, windows of `window` frames; every key is valid (training windows are never masked).
+#[derive(Clone, Copy)]
+pub struct Local {
+    pub width: usize,
+    pub head: usize,
+    pub window: usize,
+}
+
+impl Local {
+    /// Probability slots per query and head: the previous window and the current one.
+    pub fn slots(&self) -> usize {
+        2 * self.window
+    }
+
+    /// The key of `slot` for query `q`, if it is a real frame the query may see.
+    fn key(&self, q: usize, slot: usize) -> Option<usize> {
+        let w = q / self.window;
+        (w * self.window + slot).checked_sub(self.window).filter(|&k| k <= q)
+    }
+
+    /// Forward: `out` (frames × width) and the probabilities `probs` (frames × heads × slots).
+    pub fn forward(&self, x: &[f32], out: &mut [f32], probs: &mut [f32]) {
+        let (width, head) = (self.width, self.head);
+        let scale = (head as f32).powf(-0.5);
+        let heads = width / head;
+        let slots = self.slots();
+        for (q, o_row) in out.chunks_exact_mut(width).enumerate() {
+            for hi in 0..heads {
+                let h0 = hi * head;
+                let qv = &x[q * width + h0..][..head];
+                let p = &mut probs[(q * heads + hi) * slots..][..slots];
+                for (slot, s) in p.iter_mut().enumerate() {
+                    *s = match self.key(q, slot) {
+                        Some(k) => {
+                            qv.iter().zip(&x[k * width + h0..][..head]).map(|(a, b)| a * b).sum::<f32>()
+                                * scale
+                        }
+                        None => -f32::MAX,
+                    };
+                }
+                softmax(p);
+                let o = &mut o_row[h0..h0 + head];
+                o.fill(0.0);
+                for (slot, &pv) in p.iter().enumerate() {
+                    if let (Some(k), true) = (self.key(q, slot), pv != 0.0) {
+                        o.iter_mut().zip(&x[k * width + h0..][..head]).for_each(|(o, v)| *o += pv * v);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Backward: `dx` (overwritten) from `dout`, the forward input `x` and its `probs`. Since q = k = v,
+    /// each query contributes to its own row (through q) and to its keys' rows (through k and v).
+    pub fn backward(&self, x: &[f32], probs: &[f32], dout: &[f32], dx: &mut [f32]) {
+        let (width, head) = (self.width, self.head);
+        let scale = (head as f32).powf(-0.5);
+        let heads = width / head;
+        let slots = self.slots();
+        let mut ds = vec![0.0f32; slots];
+        dx.fill(0.0);
+        for q in 0..x.len() / width {
+            for hi in 0..heads {
+                let h0 = hi * head;
+                let p = &probs[(q * heads + hi) * slots..][..slots];
+                let dq_out = &dout[q * width + h0..][..head];
+                let mut weighted = 0.0f32;
+                for (slot, d) in ds.iter_mut().enumerate() {
+                    *d = match self.key(q, slot) {
+                        Some(k) => dq_out.iter().zip(&x[k * width + h0..][..head]).map(|(a, b)| a * b).sum(),
+                        None => 0.0,
+                    };
+                    weighted += p[slot] * *d;
+                }
+                for (slot, d) in ds.iter_mut().enumerate() {
+                    *d = p[slot] * (*d - weighted) * scale;
+                }
+                for (slot, &dsv) in ds.iter().enumerate() {
+                    let Some(k) = self.key(q, slot) else { continue };
+                    let pv = p[slot];
+                    for c in h0..h0 + head {
+                        let (xq, xk) = (x[q * width + c], x[k * width + c]);
+                        dx[q * width + c] += dsv * xk;
+                        dx[k * width + c] += dsv * xq + pv * dout[q * width + c];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Multi-head self-attention of one sequence, saving the probabilities: `qkv` is `tokens × 3·width`
+/// (`[q | k | v]`), `out` `tokens × width`, `probs` `heads × tokens × tokens`.
+pub fn self_attention_forward(qkv: &[f32], out: &mut [f32], probs: &mut [f32], width: usize, heads: usize) {
+    let tokens = qkv.len() / (3 * width);
+    let head = width / heads;
+    let scale = (head as f32).powf(-0.5);
+    for (h, p) in probs.chunks_exact_mut(tokens * tokens).enumerate() {
+        let q = Mat::rows(&qkv[h * head..], tokens, head, 3 * width);
+        let k_t = Mat { data: &qkv[width + h * head..], rows: head, cols: tokens, rs: 1, cs: 3 * width };
+        matmul(MatMut::rows(p, tokens, tokens, tokens), q, k_t, false);
+        for row in p.chunks_exact_mut(tokens) {
+            row.iter_mut().for_each(|v| *v *= scale);
+            softmax(row);
+        }
+        let v = Mat::rows(&qkv[2 * width + h * head..], tokens, head, 3 * width);
+        matmul(
+            MatMut::rows(&mut out[h * head..], tokens, head, width),
+            Mat::rows(p, tokens, tokens, tokens),
+            v,
+            false,
+        );
+    }
+}
+
+/// Backward of [`self_attention_forward`]: `dqkv` (overwritten, `tokens × 3·width`) from `dout`;
+/// `scratch` holds `tokens²` values.
+pub fn self_attention_backward(
+    qkv: &[f32],
+    probs: &[f32],
+    dout: &[f32],
+    dqkv: &mut [f32],
+    scratch: &mut [f32],
+    width: usize,
+    heads: usize,
+) {
+    let tokens = qkv.len() / (3 * width);
+    let head = width / heads;
+    let scale = (head as f32).powf(-0.5);
+    let rs = 3 * width;
+    for (h, p) in probs.chunks_exact(tokens * tokens).enumerate() {
+        let da = Mat::rows(&dout[h * head..], tokens, head, width);
+        // dV = Pᵀ·dA
+        let p_t = Mat { data: p, rows: tokens, cols: tokens, rs: 1, cs: tokens };
+        matmul(MatMut::rows(&mut dqkv[2 * width + h * head..], tokens, head, rs), p_t, da, false);
+        // dP = dA·Vᵀ, then dS = P∘(dP − rowsum(dP∘P))·scale
+        let v_t = Mat { data: &qkv[2 * width + h * head..], rows: head, cols: tokens, rs: 1, cs: rs };
+        let dp = &mut scratch[..tokens * tokens];
+        matmul(MatMut::rows(dp, tokens, tokens, tokens), da, v_t, false);
+        for (drow, prow) in dp.chunks_exact_mut(tokens).zip(p.chunks_exact(tokens)) {
+            let dot: f32 = drow.iter().zip(prow).map(|(d, p)| d * p).sum();
+            drow.iter_mut().zip(prow).for_each(|(d, p)| *d = p * (*d - dot) * scale);
+        }
+        let ds = Mat::rows(dp, tokens, tokens, tokens);
+        let ds_t = Mat { data: dp, rows: tokens, cols: tokens, rs: 1, cs: tokens };
+        let k = Mat::rows(&qkv[width + h * head..], tokens, head, rs);
+        let q = Mat::rows(&qkv[h * head..], tokens, head, rs);
+        // dQ = dS·K, dK = dSᵀ·Q
+        matmul(MatMut::rows(&mut dqkv[h * head..], tokens, head, rs), ds, k, false);
+        matmul(MatMut::rows(&mut dqkv[width + h * head..], tokens, head, rs), ds_t, q, false);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn values(n: usize, seed: f32) -> Vec<f32> {
+        (0..n).map(|i| ((i as f32 + seed) * 0.731).sin()).collect()
+    }
+
+    #[test]
+    fn rotation_transpose_undoes_it_and_forward_matches_model() {
+        let inv = model::rotary_inv_freq(4);
+        let x = values(24, 1.0);
+        let mut ours = x.clone();
+        rotate(&mut ours, 8, 4, &inv, 3, 1.0);
+        let mut theirs = x.clone();
+        model::attention::rotary(&mut theirs, 8, 4, &inv, 3);
+        assert_eq!(ours, theirs);
+        rotate(&mut ours, 8, 4, &inv, 3, -1.0);
+        assert!(ours.iter().zip(&x).all(|(a, b)| (a - b).abs() < 1e-6));
+    }
+
+    #[test]
+    fn local_forward_matches_model_and_backward_matches_differences() {
+        let local = Local { width: 4, head: 2, window: 3 };
+        let frames = 6;
+        let x = values(frames * 4, 0.3);
+        let mut out = vec![0.0; x.len()];
+        let mut probs = vec![0.0; frames * 2 * local.slots()];
+        local.forward(&x, &mut out, &mut probs);
+        let mut want = vec![0.0; x.len()];
+        model::attention::local_attention(&x, &mut want, 4, 2, 3, &[true; 6]);
+        assert_eq!(out, want);
+        let weights = values(x.len(), 9.0);
+        let mut dx = vec![0.0; x.len()];
+        local.backward(&x, &probs, &weights, &mut dx);
+        let loss = |x: &[f32]| {
+            let mut o = vec![0.0; x.len()];
+            let mut p = vec![0.0; frames * 2 * local.slots()];
+            local.forward(x, &mut o, &mut p);
+            o.iter().zip(&weights).map(|(a, b)| (*a as f64) * (*b as f64)).sum::<f64>()
+        };
+        for i in 0..x.len() {
+            let (mut plus, mut minus) = (x.clone(), x.clone());
+            plus[i] += 1e-3;
+            minus[i] -= 1e-3;
+            let fd = (loss(&plus) - loss(&minus)) / 2e-3;
+            assert!((fd - dx[i] as f64).abs() < 1e-3, "x[{i}]: {fd} vs {}", dx[i]);
+        }
+    }
+}

@@ -1,0 +1,164 @@
+//! Building blocks of the forward tape and the backward pass: Linear gradients through `gemm` views,
+//! LayerNorm with its saved statistics, and the derivatives of GELU and SiLU.
+//!
+//! Matrices are row-major `rows × width` slices unless a [`Mat`] view says otherwise. Every reduction runs
+//! in a fixed order, so that results do not depend on the number of threads.
+
+use model::kernels::{erf, matmul, Mat, MatMut};
+use model::{LayerNorm, Linear};
+
+/// Grows `v` to at least `n` elements and returns its first `n`.
+pub fn grow(v: &mut Vec<f32>, n: usize) -> &mut [f32] {
+    if v.len() < n {
+        v.resize(n, 0.0);
+    }
+    &mut v[..n]
+}
+
+/// The transpose of a view (free: strides swap).
+pub fn transpose(m: Mat<'_>) -> Mat<'_> {
+    Mat { data: m.data, rows: m.cols, cols: m.rows, rs: m.cs, cs: m.rs }
+}
+
+/// `Wᵀ` of a Linear as a `[d_out, d_in]` view.
+pub fn w_t(l: &Linear) -> Mat<'_> {
+    Mat { data: &l.w, rows: l.d_out, cols: l.d_in, rs: 1, cs: l.ld }
+}
+
+/// Gradient of `y = x·W + b` with respect to the parameters: `dW += xᵀ·dy`, `db += Σ_rows dy`.
+pub fn linear_grad(x: Mat<'_>, dy: Mat<'_>, grad: &mut Linear) {
+    let (d_in, d_out, ld) = (grad.d_in, grad.d_out, grad.ld);
+    matmul(MatMut::rows(&mut grad.w, d_in, d_out, ld), transpose(x), dy, true);
+    add_column_sums(&mut grad.b, dy);
+}
+
+/// Gradient of `y = x·W + b` with respect to `x`: `dx = dy·Wᵀ`, added to `dx` when `accumulate`.
+pub fn linear_back(lin: &Linear, dy: Mat<'_>, dx: MatMut<'_>, accumulate: bool) {
+    matmul(dx, dy, w_t(lin), accumulate);
+}
+
+/// `sums[c] += Σ_r m[r, c]`, rows in order.
+pub fn add_column_sums(sums: &mut [f32], m: Mat<'_>) {
+    for r in 0..m.rows {
+        for (c, s) in sums.iter_mut().enumerate() {
+            *s += m.data[r * m.rs + c * m.cs];
+        }
+    }
+}
+
+/// LayerNorm of each `width`-wide row of `x` into `out`, saving `x̂ = (x − mean)·rstd` and `rstd` for the
+/// backward pass. Same arithmetic, in the same order, as `model::kernels::layer_norm`.
+pub fn layer_norm_saved(
+    x: &[f32],
+    width: usize,
+    norm: &LayerNorm,
+    eps: f32,
+    xhat: &mut [f32],
+    rstd: &mut [f32],
+    out: &mut [f32],
+) {
+    let rows = x.chunks_exact(width).zip(xhat.chunks_exact_mut(width)).zip(out.chunks_exact_mut(width));
+    for (((row, xh), o), r) in rows.zip(rstd.iter_mut()) {
+        let mean = row.iter().sum::<f32>() / width as f32;
+        let var = row.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / width as f32;
+        let inv = 1.0 / (var + eps).sqrt();
+        *r = inv;
+        for ((((v, xh), o), g), b) in
+            row.iter().zip(xh.iter_mut()).zip(o.iter_mut()).zip(&norm.gamma).zip(&norm.beta)
+        {
+            *xh = (*v - mean) * inv;
+            *o = *xh * g + b;
+        }
+    }
+}
+
+/// Backward of [`layer_norm_saved`]: `dx = rstd·(dx̂ − mean(dx̂) − x̂·mean(dx̂·x̂))` with `dx̂ = dy·γ`, and
+/// `dγ += Σ dy·x̂`, `dβ += Σ dy` (rows in order). Sums are accumulated in f64.
+pub fn layer_norm_back(
+    dy: &[f32],
+    xhat: &[f32],
+    rstd: &[f32],
+    norm: &LayerNorm,
+    grad: &mut LayerNorm,
+    dx: &mut [f32],
+) {
+    let width = norm.gamma.len();
+    let rows = dy.chunks_exact(width).zip(xhat.chunks_exact(width)).zip(dx.chunks_exact_mut(width));
+    for (((dy, xh), dx), &r) in rows.zip(rstd) {
+        let (mut mean_d, mut mean_dx) = (0.0f64, 0.0f64);
+        for ((&g, &y), &x) in norm.gamma.iter().zip(dy).zip(xh) {
+            let dxh = (y * g) as f64;
+            mean_d += dxh;
+            mean_dx += dxh * x as f64;
+        }
+        let (mean_d, mean_dx) = ((mean_d / width as f64) as f32, (mean_dx / width as f64) as f32);
+        for (c, ((&y, &x), d)) in dy.iter().zip(xh).zip(dx.iter_mut()).enumerate() {
+            *d = r * (y * norm.gamma[c] - mean_d - x * mean_dx);
+            grad.gamma[c] += y * x;
+            grad.beta[c] += y;
+        }
+    }
+}
+
+/// `d *= GELU'(x)` element-wise for the exact (erf) GELU: `Φ(x) + x·φ(x)`.
+pub fn gelu_back(x: &[f32], d: &mut [f32]) {
+    use rayon::prelude::*;
+    const INV_SQRT_2PI: f32 = 0.398_942_3;
+    d.par_chunks_mut(1 << 14).zip(x.par_chunks(1 << 14)).for_each(|(d, x)| {
+        for (d, &x) in d.iter_mut().zip(x) {
+            let cdf = 0.5 * (1.0 + erf(x * std::f32::consts::FRAC_1_SQRT_2));
+            *d *= cdf + x * INV_SQRT_2PI * (-0.5 * x * x).exp();
+        }
+    });
+}
+
+/// `d *= SiLU'(x) = σ(x)·(1 + x·(1 − σ(x)))` element-wise.
+pub fn silu_back(x: &[f32], d: &mut [f32]) {
+    for (d, &x) in d.iter_mut().zip(x) {
+        let s = 1.0 / (1.0 + (-x).exp());
+        *d *= s * (1.0 + x * (1.0 - s));
+    }
+}
+
+/// `sum = x + y·W + b`, the residual branch before a LayerNorm, in `model`'s order of operations.
+pub fn residual(sum: &mut [f32], x: &[f32], lin: &Linear, y: &[f32]) {
+    let rows = x.len() / lin.d_out;
+    sum.copy_from_slice(x);
+    lin.apply_add(Mat::rows(y, rows, lin.d_in, lin.d_in), MatMut::rows(sum, rows, lin.d_out, lin.d_out));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn activation_derivatives_match_differences() {
+        for i in -40..=40 {
+            let x = i as f32 * 0.1;
+            let h = 1e-2f64;
+            let gelu = |x: f64| 0.5 * x * (1.0 + erf((x / std::f64::consts::SQRT_2) as f32) as f64);
+            let silu = |x: f64| x / (1.0 + (-x).exp());
+            for (f, back) in
+                [(&gelu as &dyn Fn(f64) -> f64, gelu_back as fn(&[f32], &mut [f32])), (&silu, silu_back)]
+            {
+                let want = (f(x as f64 + h) - f(x as f64 - h)) / (2.0 * h);
+                let mut d = [1.0f32];
+                back(&[x], &mut d);
+                assert!((d[0] as f64 - want).abs() < 1e-3, "x {x}: {} vs {want}", d[0]);
+            }
+        }
+    }
+
+    #[test]
+    fn column_sums_and_linear_grad() {
+        let x = [1.0, 2.0, 3.0, 4.0]; // 2×2
+        let dy = [1.0, 0.0, -1.0, 0.5, 2.0, 1.0]; // 2×3
+        let mut g = Linear { d_in: 2, d_out: 3, ld: 4, w: vec![0.0; 8], b: vec![0.0; 3] };
+        linear_grad(Mat::rows(&x, 2, 2, 2), Mat::rows(&dy, 2, 3, 3), &mut g);
+        // dW[i][o] = Σ_r x[r][i]·dy[r][o]
+        assert_eq!(&g.w[..3], &[1.0 + 3.0 * 0.5, 3.0 * 2.0, -1.0 + 3.0]);
+        assert_eq!(&g.w[4..7], &[2.0 + 4.0 * 0.5, 4.0 * 2.0, -2.0 + 4.0]);
+        assert_eq!(g.w[3], 0.0, "padding untouched");
+        assert_eq!(g.b, vec![1.5, 2.0, 0.0]);
+    }
+}

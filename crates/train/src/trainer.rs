@@ -1,0 +1,303 @@
+//! The training loop: batches in a seeded order, the diffusion loss, backward, AdamW; validation, logs,
+//! checkpoints, stop and exact resume (PEERS.md §B, §F).
+//!
+//! Everything random in step s comes from (seed, s) and the order of epoch e from (seed, e), so a run
+//! resumed from the checkpoint at step s continues exactly as if it had never stopped.
+
+use diffusion::Schedule;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use crate::batcher::Batcher;
+use crate::log::{self, LogEntry};
+use crate::run_dir::{self, Saved, LOG_FILE, PLOT_FILE};
+use crate::window::WindowSource;
+use crate::{
+    backward, epoch_order, huber_loss, params, plot, AdamW, Error, Result, Scratch, StepRng, Tape,
+    TrainConfig,
+};
+use model::checkpoint::STATS_FILE;
+use model::{Checkpoint, ModelConfig, Weights};
+
+/// How a run starts.
+pub struct TrainOptions<'a> {
+    /// Continue the run in `run_dir` from its newest checkpoint (its `[model]` must equal the config's).
+    pub resume: bool,
+    /// Start from these weights instead of `Weights::init`; the model configuration is taken from it.
+    pub init: Option<Checkpoint>,
+    /// Normalisation statistics to copy into the run as `stats.safetensors` (else the init checkpoint's,
+    /// else those already in the run folder).
+    pub stats: Option<&'a Path>,
+    /// Set (e.g. by Ctrl-C) to save a checkpoint at the current step and return.
+    pub stop: &'a AtomicBool,
+}
+
+/// Reported after every logged step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Progress {
+    pub step: u64,
+    pub steps: u64,
+    pub loss: f64,
+    pub samples_per_s: f64,
+    pub valid_loss: Option<f64>,
+}
+
+/// The outcome of [`train`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summary {
+    /// The step the run started (or resumed) at, and the step it ended at (its last checkpoint).
+    pub first_step: u64,
+    pub step: u64,
+    /// Training loss of the last step, validation loss of the last validation.
+    pub loss: Option<f64>,
+    pub valid_loss: Option<f64>,
+    /// Whether the stop flag ended it before `steps`.
+    pub stopped: bool,
+    /// The model configuration that was trained (the init checkpoint's where one was given).
+    pub model: ModelConfig,
+}
+
+/// Trains on `data` (validating on `valid`) into the run folder `run_dir`; see the crate docs and
+/// [`crate::run_dir`] for the layout. `progress` is called on every logged step.
+pub fn train(
+    data: &dyn WindowSource,
+    valid: Option<&dyn WindowSource>,
+    config: &TrainConfig,
+    run_dir: &Path,
+    opts: TrainOptions<'_>,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<Summary> {
+    let mut config = config.clone();
+    if let Some(init) = &opts.init {
+        config.model = init.config.clone();
+    }
+    config.validate()?;
+    check_dims(data, &config.model, "training")?;
+    if let Some(v) = valid {
+        check_dims(v, &config.model, "validation")?;
+    }
+    let per_epoch = (data.len() / config.batch) as u64;
+    if per_epoch == 0 {
+        return Err(Error::Data(format!(
+            "{} training windows is fewer than one batch of {}",
+            data.len(),
+            config.batch
+        )));
+    }
+    std::fs::create_dir_all(run_dir).map_err(|e| Error::io(run_dir, e))?;
+    let stats = stats_bytes(&opts, run_dir, &config.model)?;
+    let (mut weights, mut optimizer, mut entries) = start(&config, run_dir, &opts)?;
+    let first_step = optimizer.step;
+    let schedule = Schedule::cosine(config.diffusion_steps);
+    let mut run = Loop {
+        data,
+        valid,
+        config: &config,
+        schedule,
+        batcher: Batcher::default(),
+        tape: Tape::default(),
+        scratch: Scratch::default(),
+        grads: params::zeros_like(&weights),
+        d_out: Vec::new(),
+    };
+    let save = |w: &Weights, o: &AdamW, entries: &[LogEntry]| -> Result<()> {
+        run_dir::save(
+            run_dir,
+            &Saved { step: o.step, weights: w, optimizer: o, config: &config, stats: stats.as_deref() },
+        )?;
+        log::write(&run_dir.join(LOG_FILE), entries)?;
+        plot::write(&run_dir.join(PLOT_FILE), entries)
+    };
+    let (mut last_loss, mut last_valid, mut order) = (None, None, (u64::MAX, Vec::new()));
+    let mut timer = (Instant::now(), 0usize);
+    if first_step == 0 {
+        save(&weights, &optimizer, &entries)?;
+    }
+    while optimizer.step < config.steps {
+        if opts.stop.load(Ordering::SeqCst) {
+            save(&weights, &optimizer, &entries)?;
+            return Ok(Summary {
+                first_step,
+                step: optimizer.step,
+                loss: last_loss,
+                valid_loss: last_valid,
+                stopped: true,
+                model: config.model.clone(),
+            });
+        }
+        let step = optimizer.step;
+        let epoch = step / per_epoch;
+        if order.0 != epoch {
+            order = (epoch, epoch_order(config.seed, epoch, data.len()));
+        }
+        let first = ((step % per_epoch) as usize) * config.batch;
+        let loss = run.step(&mut weights, &mut optimizer, &order.1[first..first + config.batch])?;
+        last_loss = Some(loss);
+        timer.1 += config.batch;
+        let done = optimizer.step;
+        let valid_now = valid.is_some() && done % config.valid_every == 0;
+        if valid_now {
+            last_valid = Some(run.validation(&weights));
+        }
+        if done % config.log_every == 0 || done == config.steps || valid_now {
+            let samples_per_s = timer.1 as f64 / timer.0.elapsed().as_secs_f64();
+            timer = (Instant::now(), 0);
+            let entry = LogEntry {
+                step: done,
+                loss,
+                lr: config.lr,
+                samples_per_s,
+                valid_loss: valid_now.then_some(last_valid).flatten(),
+            };
+            tracing::info!(step = done, loss, samples_per_s, valid_loss = entry.valid_loss, "training");
+            progress(&Progress {
+                step: done,
+                steps: config.steps,
+                loss,
+                samples_per_s,
+                valid_loss: entry.valid_loss,
+            });
+            entries.push(entry);
+            log::write(&run_dir.join(LOG_FILE), &entries)?;
+        }
+        if done % config.checkpoint_every == 0 || done == config.steps {
+            save(&weights, &optimizer, &entries)?;
+        }
+    }
+    Ok(Summary {
+        first_step,
+        step: optimizer.step,
+        loss: last_loss,
+        valid_loss: last_valid,
+        stopped: false,
+        model: config.model.clone(),
+    })
+}
+
+/// The per-step state of a run.
+struct Loop<'a> {
+    data: &'a dyn WindowSource,
+    valid: Option<&'a dyn WindowSource>,
+    config: &'a TrainConfig,
+    schedule: Schedule,
+    batcher: Batcher,
+    tape: Tape,
+    scratch: Scratch,
+    grads: Weights,
+    d_out: Vec<f32>,
+}
+
+impl Loop<'_> {
+    /// One optimiser step on windows `indices`; returns the batch's loss (before the update).
+    fn step(&mut self, weights: &mut Weights, optimizer: &mut AdamW, indices: &[usize]) -> Result<f64> {
+        let c = self.config;
+        let mut rng = StepRng::train(c.seed, optimizer.step);
+        self.batcher.fill(self.data, indices, &c.model, &self.schedule, c.cond_mask_prob, &mut rng);
+        let batch = self.batcher.view(&c.model);
+        let out = self.tape.forward(weights, &batch);
+        self.d_out.resize(out.len(), 0.0);
+        let loss = huber_loss(out, &self.batcher.x0, batch.batch, &mut self.d_out);
+        if !loss.is_finite() {
+            return Err(Error::NonFinite { step: optimizer.step + 1, loss });
+        }
+        backward(weights, &batch, &self.tape, &self.d_out, &mut self.grads, &mut self.scratch);
+        optimizer.update(&c.adamw(), weights, &mut self.grads);
+        Ok(loss)
+    }
+
+    /// Mean loss over the first `valid_windows` validation windows, with the fixed t and ε of
+    /// [`StepRng::valid`] and no condition dropout.
+    fn validation(&mut self, weights: &Weights) -> f64 {
+        let (Some(valid), c) = (self.valid, self.config) else { return f64::NAN };
+        let count = valid.len().min(c.valid_windows);
+        let (mut total, mut first) = (0.0, 0);
+        while first < count {
+            let indices: Vec<usize> = (first..count.min(first + c.batch)).collect();
+            let mut rng = StepRng::valid(c.seed, (first / c.batch) as u64);
+            self.batcher.fill(valid, &indices, &c.model, &self.schedule, 0.0, &mut rng);
+            let batch = self.batcher.view(&c.model);
+            let out = self.tape.forward(weights, &batch);
+            self.d_out.resize(out.len(), 0.0);
+            total += huber_loss(out, &self.batcher.x0, batch.batch, &mut self.d_out) * indices.len() as f64;
+            first += indices.len();
+        }
+        total / count.max(1) as f64
+    }
+}
+
+/// Fresh weights (or the init checkpoint's) at step 0, or the newest checkpoint of the run when resuming.
+fn start(
+    config: &TrainConfig,
+    run_dir: &Path,
+    opts: &TrainOptions<'_>,
+) -> Result<(Weights, AdamW, Vec<LogEntry>)> {
+    let existing = run_dir::checkpoints(run_dir)?;
+    if !opts.resume {
+        if !existing.is_empty() {
+            return Err(Error::run(
+                run_dir,
+                "already holds a training run; resume it or choose an empty folder",
+            ));
+        }
+        let weights = match &opts.init {
+            Some(init) => Weights::from_tensors(
+                init.tensors.clone(),
+                init.config.clone(),
+                &init.source.display().to_string(),
+            )?,
+            None => Weights::init(config.model.clone(), config.seed),
+        };
+        let optimizer = AdamW::new(&weights);
+        return Ok((weights, optimizer, Vec::new()));
+    }
+    let Some((step, dir)) = existing.last() else {
+        return Err(Error::run(run_dir, "has no checkpoint to resume from"));
+    };
+    let (weights, optimizer) = run_dir::load(dir, &config.model, *step)?;
+    let mut entries = log::read(&run_dir.join(LOG_FILE))?;
+    entries.retain(|e| e.step <= *step);
+    tracing::info!(step, "resuming from {}", dir.display());
+    Ok((weights, optimizer, entries))
+}
+
+/// The bytes of the statistics to store with every checkpoint, checked against the feature count.
+fn stats_bytes(opts: &TrainOptions<'_>, run_dir: &Path, model: &ModelConfig) -> Result<Option<Vec<u8>>> {
+    let existing = run_dir.join(STATS_FILE);
+    let chosen = opts
+        .stats
+        .map(Path::to_path_buf)
+        .or_else(|| opts.init.as_ref().and_then(|c| c.stats.clone()))
+        .or_else(|| existing.is_file().then_some(existing));
+    let Some(path) = chosen else { return Ok(None) };
+    let stats =
+        motion::stats::Stats::read_safetensors(&path).map_err(|e| Error::run(&path, e.to_string()))?;
+    if stats.dims() != model.network.features {
+        return Err(Error::run(
+            &path,
+            format!("statistics of {} features, the model has {}", stats.dims(), model.network.features),
+        ));
+    }
+    Ok(Some(std::fs::read(&path).map_err(|e| Error::io(&path, e))?))
+}
+
+/// Checks that a source's windows fit the network; the error names both numbers.
+fn check_dims(source: &dyn WindowSource, model: &ModelConfig, name: &'static str) -> Result<()> {
+    let d = source.dims();
+    let n = &model.network;
+    let mut pairs = vec![
+        ("frames", d.frames, "network.frames", n.frames),
+        ("features", d.features, "network.features", n.features),
+        ("audio_dim", d.audio_dim, "audio.dim", model.audio.dim),
+        ("emotions", d.emotions, "emotions count", model.styles()),
+    ];
+    if model.variant.has_text() {
+        pairs.push(("text_dim", d.text_dim.unwrap_or(0), "text.dim", model.text.dim));
+    }
+    for (what, dataset, model_field, model) in pairs {
+        if dataset != model {
+            return Err(Error::Dims { source_name: name, what, dataset, model_field, model });
+        }
+    }
+    Ok(())
+}
