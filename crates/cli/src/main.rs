@@ -43,6 +43,8 @@ enum Command {
     Convert(cmd::model::ConvertArgs),
     /// Evaluate generated motion against reference motion (metrics, report), or `eval frechet A B`.
     Eval(cmd::eval::Args),
+    /// Write the synthetic speech-and-gesture corpus (ZeroEGGS layout, six emotions, no downloads).
+    Corpus(cmd::corpus::Args),
 }
 
 fn main() -> ExitCode {
@@ -57,6 +59,7 @@ fn main() -> ExitCode {
         Command::Denoise(a) => cmd::model::denoise(a),
         Command::Convert(a) => cmd::model::convert(a),
         Command::Eval(a) => cmd::eval::run(a),
+        Command::Corpus(a) => cmd::corpus::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

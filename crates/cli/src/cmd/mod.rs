@@ -1,6 +1,7 @@
 //! One module per subcommand group.
 pub mod audio;
 pub mod bvh;
+pub mod corpus;
 pub mod eval;
 pub mod features;
 pub mod generate;
