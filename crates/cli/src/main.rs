@@ -45,6 +45,8 @@ enum Command {
     Prepare(cmd::prepare::PrepareArgs),
     /// Evaluate generated motion against reference motion (metrics, report), or `eval frechet A B`.
     Eval(cmd::eval::Args),
+    /// Write the synthetic speech-and-gesture corpus (ZeroEGGS layout, six emotions, no downloads).
+    Corpus(cmd::corpus::Args),
 }
 
 fn main() -> ExitCode {
@@ -61,6 +63,7 @@ fn main() -> ExitCode {
         Command::Convert(a) => cmd::model::convert(a),
         Command::Eval(a) => cmd::eval::run(a),
         Command::Prepare(a) => cmd::prepare::run(a),
+        Command::Corpus(a) => cmd::corpus::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
