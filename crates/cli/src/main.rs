@@ -4,6 +4,7 @@
 //! only parses, sets up logging and turns errors into a message and a non-zero exit.
 
 mod cmd;
+mod progress;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -47,6 +48,8 @@ enum Command {
     Eval(cmd::eval::Args),
     /// Write the synthetic speech-and-gesture corpus (ZeroEGGS layout, six emotions, no downloads).
     Corpus(cmd::corpus::Args),
+    /// Train a model on a prepared dataset (resumable; the run folder is a checkpoint).
+    Train(cmd::train::TrainArgs),
 }
 
 fn main() -> ExitCode {
@@ -64,6 +67,7 @@ fn main() -> ExitCode {
         Command::Eval(a) => cmd::eval::run(a),
         Command::Prepare(a) => cmd::prepare::run(a),
         Command::Corpus(a) => cmd::corpus::run(a),
+        Command::Train(a) => cmd::train::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -8,3 +8,4 @@ pub mod generate;
 pub mod model;
 pub mod prepare;
 pub mod text;
+pub mod train;
