@@ -4,8 +4,9 @@
 use diffusion::Schedule;
 
 use crate::loss::forward_process;
+use crate::window::WindowRef;
 use crate::window::WindowSource;
-use crate::{Batch, StepRng};
+use crate::{Batch, Error, Result, StepRng};
 use model::ModelConfig;
 
 /// The owned inputs and target of one batch.
@@ -27,7 +28,8 @@ pub struct Batcher {
 
 impl Batcher {
     /// Fills the batch with windows `indices` of `source`. Per sample, in order: t ~ U{0..T−1}, then the
-    /// emotion and seed dropouts (each with probability `drop`); then ε for the whole batch.
+    /// emotion and seed dropouts (each with probability `drop`); then ε for the whole batch. A window whose
+    /// slices or label do not fit `model` is an error naming it.
     pub fn fill(
         &mut self,
         source: &dyn WindowSource,
@@ -36,7 +38,7 @@ impl Batcher {
         schedule: &Schedule,
         drop: f64,
         rng: &mut StepRng,
-    ) {
+    ) -> Result<()> {
         let n = &model.network;
         let (b, f, feat) = (indices.len(), n.frames, n.features);
         let styles = model.styles();
@@ -56,6 +58,7 @@ impl Batcher {
         self.keep_seed.clear();
         for (s, &i) in indices.iter().enumerate() {
             let w = source.window(i);
+            check_window(&w, i, model)?;
             self.x0[s * f * feat..(s + 1) * f * feat].copy_from_slice(w.motion);
             let seed = &mut self.seed[s * feat * n.seed_frames..(s + 1) * feat * n.seed_frames];
             for frame in 0..n.seed_frames {
@@ -82,6 +85,7 @@ impl Batcher {
                 (&self.x0[range.clone()], &mut self.eps[range.clone()], &mut self.x_t[range]);
             forward_process(schedule, self.t[s], x0, &mut rng.noise, eps, x_t);
         }
+        Ok(())
     }
 
     pub fn view(&self, model: &ModelConfig) -> Batch<'_> {
@@ -97,4 +101,31 @@ impl Batcher {
             keep_seed: &self.keep_seed,
         }
     }
+}
+
+/// Checks one window's slice lengths and label against the network.
+fn check_window(w: &WindowRef<'_>, index: usize, model: &ModelConfig) -> Result<()> {
+    let n = &model.network;
+    let text = model.variant.has_text().then_some(w.text).flatten().map(|t| (t.len(), model.text.dim));
+    let fields = [
+        ("motion", Some((w.motion.len(), n.features))),
+        ("audio", Some((w.audio.len(), model.audio.dim))),
+        ("text", text),
+    ];
+    for (name, sizes) in fields {
+        if let Some((got, width)) = sizes.filter(|(got, width)| *got != n.frames * width) {
+            return Err(Error::Data(format!(
+                "window {index}: {name} has {got} values, expected {} frames × {width}",
+                n.frames
+            )));
+        }
+    }
+    if w.emotion >= model.styles() {
+        return Err(Error::Data(format!(
+            "window {index}: emotion {} is not below the model's {} emotions",
+            w.emotion,
+            model.styles()
+        )));
+    }
+    Ok(())
 }

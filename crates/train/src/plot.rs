@@ -70,12 +70,16 @@ fn draw_chart<'a>(rgb: &'a mut [u8], entries: &[LogEntry]) -> DrawResult<'a> {
         10
     });
     if text {
-        builder.caption("Training loss (Huber on x̂0)", ("sans-serif", 24));
+        builder.caption("Diffusion loss (Huber on the predicted x0)", ("sans-serif", 24));
     }
     let mut chart = builder.build_cartesian_2d(0.0..last, (lo..hi).log_scale())?;
     let mut mesh = chart.configure_mesh();
     if text {
-        mesh.x_desc("step").y_desc("loss (log scale)").label_style(("sans-serif", 16));
+        mesh.x_desc("step")
+            .y_desc("loss (log scale)")
+            .label_style(("sans-serif", 16))
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .y_label_formatter(&|y| if *y >= 0.01 { format!("{y:.3}") } else { format!("{y:.1e}") });
     } else {
         mesh.disable_x_axis().disable_y_axis();
     }
@@ -97,4 +101,31 @@ fn draw_chart<'a>(rgb: &'a mut [u8], entries: &[LogEntry]) -> DrawResult<'a> {
     }
     root.present()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn writes_a_png_of_the_curves_and_copes_with_an_empty_log() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("loss.png");
+        let entries: Vec<LogEntry> = (1..50)
+            .map(|s| LogEntry {
+                step: s,
+                loss: 1.0 / s as f64,
+                lr: 1e-3,
+                samples_per_s: 1.0,
+                valid_loss: (s % 10 == 0).then_some(2.0 / s as f64),
+            })
+            .collect();
+        for log in [&entries[..], &[]] {
+            write(&path, log).unwrap();
+            let png = std::fs::read(&path).unwrap();
+            assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+            let width = u32::from_be_bytes(png[16..20].try_into().unwrap());
+            assert_eq!(width, SIZE.0);
+        }
+    }
 }

@@ -75,19 +75,19 @@ fn write_files(dir: &Path, s: &Saved<'_>) -> Result<()> {
     write_optimizer(&dir.join(OPTIMIZER_FILE), s.optimizer)
 }
 
-/// Saves a checkpoint: `checkpoints/step-N/` (complete or absent), then the root copy, then removes all
-/// but the newest `keep_last` checkpoints.
+/// Saves a checkpoint: `checkpoints/step-N/` (complete or absent; kept as it is when it exists), then the
+/// root copy, then removes all but the newest `keep_last` checkpoints.
 pub fn save(run: &Path, s: &Saved<'_>) -> Result<()> {
-    let partial = run.join(CHECKPOINTS).join(format!(".step-{:07}.partial", s.step));
-    if partial.exists() {
-        std::fs::remove_dir_all(&partial).map_err(|e| Error::io(&partial, e))?;
-    }
-    write_files(&partial, s)?;
     let dir = step_dir(run, s.step);
-    if dir.exists() {
-        std::fs::remove_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    // A step's state is a function of the step, so an existing folder of this step already holds it.
+    if !dir.exists() {
+        let partial = run.join(CHECKPOINTS).join(format!(".step-{:07}.partial", s.step));
+        if partial.exists() {
+            std::fs::remove_dir_all(&partial).map_err(|e| Error::io(&partial, e))?;
+        }
+        write_files(&partial, s)?;
+        std::fs::rename(&partial, &dir).map_err(|e| Error::io(&dir, e))?;
     }
-    std::fs::rename(&partial, &dir).map_err(|e| Error::io(&dir, e))?;
     write_files(run, s)?;
     let all = checkpoints(run)?;
     for (_, old) in all.iter().take(all.len().saturating_sub(s.config.keep_last)) {

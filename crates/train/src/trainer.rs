@@ -138,7 +138,7 @@ pub fn train(
         let done = optimizer.step;
         let valid_now = valid.is_some() && done % config.valid_every == 0;
         if valid_now {
-            last_valid = Some(run.validation(&weights));
+            last_valid = Some(run.validation(&weights)?);
         }
         if done % config.log_every == 0 || done == config.steps || valid_now {
             let samples_per_s = timer.1 as f64 / timer.0.elapsed().as_secs_f64();
@@ -193,7 +193,7 @@ impl Loop<'_> {
     fn step(&mut self, weights: &mut Weights, optimizer: &mut AdamW, indices: &[usize]) -> Result<f64> {
         let c = self.config;
         let mut rng = StepRng::train(c.seed, optimizer.step);
-        self.batcher.fill(self.data, indices, &c.model, &self.schedule, c.cond_mask_prob, &mut rng);
+        self.batcher.fill(self.data, indices, &c.model, &self.schedule, c.cond_mask_prob, &mut rng)?;
         let batch = self.batcher.view(&c.model);
         let out = self.tape.forward(weights, &batch);
         self.d_out.resize(out.len(), 0.0);
@@ -208,21 +208,21 @@ impl Loop<'_> {
 
     /// Mean loss over the first `valid_windows` validation windows, with the fixed t and ε of
     /// [`StepRng::valid`] and no condition dropout.
-    fn validation(&mut self, weights: &Weights) -> f64 {
-        let (Some(valid), c) = (self.valid, self.config) else { return f64::NAN };
+    fn validation(&mut self, weights: &Weights) -> Result<f64> {
+        let (Some(valid), c) = (self.valid, self.config) else { return Ok(f64::NAN) };
         let count = valid.len().min(c.valid_windows);
         let (mut total, mut first) = (0.0, 0);
         while first < count {
             let indices: Vec<usize> = (first..count.min(first + c.batch)).collect();
             let mut rng = StepRng::valid(c.seed, (first / c.batch) as u64);
-            self.batcher.fill(valid, &indices, &c.model, &self.schedule, 0.0, &mut rng);
+            self.batcher.fill(valid, &indices, &c.model, &self.schedule, 0.0, &mut rng)?;
             let batch = self.batcher.view(&c.model);
             let out = self.tape.forward(weights, &batch);
             self.d_out.resize(out.len(), 0.0);
             total += huber_loss(out, &self.batcher.x0, batch.batch, &mut self.d_out) * indices.len() as f64;
             first += indices.len();
         }
-        total / count.max(1) as f64
+        Ok(total / count.max(1) as f64)
     }
 }
 

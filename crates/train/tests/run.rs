@@ -212,6 +212,34 @@ fn bad_configuration_and_mismatched_data_are_named() {
     assert!(err.contains("3 training windows") && err.contains("batch of 4"), "{err}");
 }
 
+/// A source whose windows carry an emotion label the model does not have.
+struct Relabelled(InMemoryWindows);
+
+impl WindowSource for Relabelled {
+    fn dims(&self) -> WindowDims {
+        self.0.dims()
+    }
+    fn len(&self) -> usize {
+        self.0.len()
+    }
+    fn window(&self, i: usize) -> train::WindowRef<'_> {
+        train::WindowRef { emotion: 7, ..self.0.window(i) }
+    }
+}
+
+#[test]
+fn a_window_that_does_not_fit_is_an_error_naming_it() {
+    let c = config(Variant::Ohgesture, 2);
+    let dir = tempfile::tempdir().unwrap();
+    let stop = AtomicBool::new(false);
+    let data = Relabelled(windows(&c.model, 4));
+    let err = train(&data, None, &c, dir.path(), options(&stop), &mut |_| {}).unwrap_err().to_string();
+    assert!(
+        err.contains("emotion 7 is not below the model's 6 emotions") && err.contains("window "),
+        "{err}"
+    );
+}
+
 #[test]
 fn a_non_finite_loss_stops_and_keeps_the_last_checkpoint() {
     let c = TrainConfig { checkpoint_every: 1, ..config(Variant::Dsg, 6) };
