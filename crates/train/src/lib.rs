@@ -3,7 +3,21 @@
 //! the same [`model::Weights`], the diffusion loss of PEERS.md §B, AdamW, and resumable run folders.
 //!
 //! * [`WindowSource`]: what a dataset implements; [`InMemoryWindows`] holds windows in memory.
-//! * [`train()`]: the training loop with checkpoints, validation, logs and exact resume.
+//! * [`train()`]: the training loop with checkpoints, validation, logs and exact resume; the run folder
+//!   layout is in [`run_dir`].
+//!
+//! ```no_run
+//! # fn demo(data: &dyn train::WindowSource, valid: Option<&dyn train::WindowSource>) -> train::Result<()> {
+//! use std::sync::atomic::AtomicBool;
+//! let config = train::TrainConfig::read("train.toml".as_ref())?;
+//! let stop = AtomicBool::new(false); // set by a Ctrl-C handler: save and return
+//! let opts = train::TrainOptions { resume: false, init: None, stats: None, stop: &stop };
+//! let summary = train::train(data, valid, &config, "RUN".as_ref(), opts, &mut |p| {
+//!     println!("step {}/{}: loss {:.4} ({:.1} samples/s)", p.step, p.steps, p.loss, p.samples_per_s)
+//! })?;
+//! println!("stopped at step {} (stopped early: {})", summary.step, summary.stopped);
+//! # Ok(()) }
+//! ```
 
 mod adamw;
 mod attention;

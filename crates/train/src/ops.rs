@@ -40,8 +40,13 @@ pub fn linear_back(lin: &Linear, dy: Mat<'_>, dx: MatMut<'_>, accumulate: bool) 
 /// `sums[c] += Σ_r m[r, c]`, rows in order.
 pub fn add_column_sums(sums: &mut [f32], m: Mat<'_>) {
     for r in 0..m.rows {
-        for (c, s) in sums.iter_mut().enumerate() {
-            *s += m.data[r * m.rs + c * m.cs];
+        if m.cs == 1 {
+            let row = &m.data[r * m.rs..r * m.rs + m.cols];
+            sums.iter_mut().zip(row).for_each(|(s, v)| *s += v);
+        } else {
+            for (c, s) in sums.iter_mut().enumerate() {
+                *s += m.data[r * m.rs + c * m.cs];
+            }
         }
     }
 }

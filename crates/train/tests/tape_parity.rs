@@ -74,6 +74,7 @@ fn golden_batch(path: &std::path::Path, w: &Weights) -> Owned {
 #[test]
 fn tape_equals_denoiser_on_golden_checkpoints() {
     let cases = [
+        ("golden/dsg_random_init_state_dict.pt", "golden/dsg_forward_case1_b1.npz", None),
         ("golden/dsg_random_init_state_dict.pt", "golden/dsg_forward_case2_b2.npz", None),
         (
             "golden/ohg_random_init.safetensors",
