@@ -79,136 +79,143 @@ pub fn train(
     }
     let per_epoch = (data.len() / config.batch) as u64;
     if per_epoch == 0 {
-        return Err(Error::Data(format!(
-            "{} training windows is fewer than one batch of {}",
-            data.len(),
-            config.batch
-        )));
+        let (windows, batch) = (data.len(), config.batch);
+        return Err(Error::Data(format!("{windows} training windows is fewer than one batch of {batch}")));
     }
     std::fs::create_dir_all(run_dir).map_err(|e| Error::io(run_dir, e))?;
     let stats = stats_bytes(&opts, run_dir, &config.model)?;
-    let (mut weights, mut optimizer, mut entries) = start(&config, run_dir, &opts)?;
-    let first_step = optimizer.step;
-    let schedule = Schedule::cosine(config.diffusion_steps);
-    let mut run = Loop {
+    let (weights, optimizer, entries) = start(&config, run_dir, &opts)?;
+    let mut run = Run {
         data,
         valid,
+        schedule: Schedule::cosine(config.diffusion_steps),
         config: &config,
-        schedule,
+        run_dir,
+        stats: stats.as_deref(),
+        per_epoch,
+        order: (u64::MAX, Vec::new()),
         batcher: Batcher::default(),
         tape: Tape::default(),
         scratch: Scratch::default(),
         grads: params::zeros_like(&weights),
         d_out: Vec::new(),
+        first_step: optimizer.step,
+        weights,
+        optimizer,
+        entries,
+        last: (None, None),
     };
-    let save = |w: &Weights, o: &AdamW, entries: &[LogEntry]| -> Result<()> {
-        run_dir::save(
-            run_dir,
-            &Saved { step: o.step, weights: w, optimizer: o, config: &config, stats: stats.as_deref() },
-        )?;
-        log::write(&run_dir.join(LOG_FILE), entries)?;
-        plot::write(&run_dir.join(PLOT_FILE), entries)
-    };
-    let (mut last_loss, mut last_valid, mut order) = (None, None, (u64::MAX, Vec::new()));
-    let mut timer = (Instant::now(), 0usize);
-    if first_step == 0 {
-        save(&weights, &optimizer, &entries)?;
-    }
-    while optimizer.step < config.steps {
-        if opts.stop.load(Ordering::SeqCst) {
-            save(&weights, &optimizer, &entries)?;
-            return Ok(Summary {
-                first_step,
-                step: optimizer.step,
-                loss: last_loss,
-                valid_loss: last_valid,
-                stopped: true,
-                model: config.model.clone(),
-            });
-        }
-        let step = optimizer.step;
-        let epoch = step / per_epoch;
-        if order.0 != epoch {
-            order = (epoch, epoch_order(config.seed, epoch, data.len()));
-        }
-        let first = ((step % per_epoch) as usize) * config.batch;
-        let loss = run.step(&mut weights, &mut optimizer, &order.1[first..first + config.batch])?;
-        last_loss = Some(loss);
-        timer.1 += config.batch;
-        let done = optimizer.step;
-        let valid_now = valid.is_some() && done % config.valid_every == 0;
-        if valid_now {
-            last_valid = Some(run.validation(&weights)?);
-        }
-        if done % config.log_every == 0 || done == config.steps || valid_now {
-            let samples_per_s = timer.1 as f64 / timer.0.elapsed().as_secs_f64();
-            timer = (Instant::now(), 0);
-            let entry = LogEntry {
-                step: done,
-                loss,
-                lr: config.lr,
-                samples_per_s,
-                valid_loss: valid_now.then_some(last_valid).flatten(),
-            };
-            tracing::info!(step = done, loss, samples_per_s, valid_loss = entry.valid_loss, "training");
-            progress(&Progress {
-                step: done,
-                steps: config.steps,
-                loss,
-                samples_per_s,
-                valid_loss: entry.valid_loss,
-            });
-            entries.push(entry);
-            log::write(&run_dir.join(LOG_FILE), &entries)?;
-        }
-        if done % config.checkpoint_every == 0 || done == config.steps {
-            save(&weights, &optimizer, &entries)?;
-        }
-    }
-    Ok(Summary {
-        first_step,
-        step: optimizer.step,
-        loss: last_loss,
-        valid_loss: last_valid,
-        stopped: false,
-        model: config.model.clone(),
-    })
+    run.until_done(opts.stop, progress)
 }
 
-/// The per-step state of a run.
-struct Loop<'a> {
+/// A run in progress: its data, state and reused buffers.
+struct Run<'a> {
     data: &'a dyn WindowSource,
     valid: Option<&'a dyn WindowSource>,
-    config: &'a TrainConfig,
     schedule: Schedule,
+    config: &'a TrainConfig,
+    run_dir: &'a Path,
+    stats: Option<&'a [u8]>,
+    per_epoch: u64,
+    /// The epoch whose window order `order.1` is.
+    order: (u64, Vec<usize>),
     batcher: Batcher,
     tape: Tape,
     scratch: Scratch,
     grads: Weights,
     d_out: Vec<f32>,
+    first_step: u64,
+    weights: Weights,
+    optimizer: AdamW,
+    entries: Vec<LogEntry>,
+    /// The last training and validation losses.
+    last: (Option<f64>, Option<f64>),
 }
 
-impl Loop<'_> {
-    /// One optimiser step on windows `indices`; returns the batch's loss (before the update).
-    fn step(&mut self, weights: &mut Weights, optimizer: &mut AdamW, indices: &[usize]) -> Result<f64> {
+impl Run<'_> {
+    /// Steps until `config.steps` or until `stop` is set, logging, validating and saving on schedule.
+    fn until_done(&mut self, stop: &AtomicBool, progress: &mut dyn FnMut(&Progress)) -> Result<Summary> {
         let c = self.config;
-        let mut rng = StepRng::train(c.seed, optimizer.step);
+        if self.first_step == 0 {
+            self.save()?;
+        }
+        let mut timer = (Instant::now(), 0usize);
+        while self.optimizer.step < c.steps {
+            if stop.load(Ordering::SeqCst) {
+                self.save()?;
+                return Ok(self.summary(true));
+            }
+            let loss = self.step()?;
+            timer.1 += c.batch;
+            let done = self.optimizer.step;
+            let valid_loss = if self.valid.is_some() && done.is_multiple_of(c.valid_every) {
+                Some(self.validation()?)
+            } else {
+                None
+            };
+            self.last = (Some(loss), valid_loss.or(self.last.1));
+            if done.is_multiple_of(c.log_every) || done == c.steps || valid_loss.is_some() {
+                let samples_per_s = timer.1 as f64 / timer.0.elapsed().as_secs_f64();
+                timer = (Instant::now(), 0);
+                self.log(LogEntry { step: done, loss, lr: c.lr, samples_per_s, valid_loss }, progress)?;
+            }
+            if done.is_multiple_of(c.checkpoint_every) || done == c.steps {
+                self.save()?;
+            }
+        }
+        Ok(self.summary(false))
+    }
+
+    fn summary(&self, stopped: bool) -> Summary {
+        let (loss, valid_loss) = self.last;
+        let (first_step, step, model) = (self.first_step, self.optimizer.step, self.config.model.clone());
+        Summary { first_step, step, loss, valid_loss, stopped, model }
+    }
+
+    /// Appends a log line (rewriting `log.jsonl`) and reports it.
+    fn log(&mut self, entry: LogEntry, progress: &mut dyn FnMut(&Progress)) -> Result<()> {
+        let LogEntry { step, loss, samples_per_s, valid_loss, .. } = entry;
+        tracing::info!(step, loss, samples_per_s, valid_loss, "training");
+        progress(&Progress { step, steps: self.config.steps, loss, samples_per_s, valid_loss });
+        self.entries.push(entry);
+        log::write(&self.run_dir.join(LOG_FILE), &self.entries)
+    }
+
+    /// Writes the checkpoint of the current step, the log and the loss curve.
+    fn save(&self) -> Result<()> {
+        let (weights, optimizer, config, stats) = (&self.weights, &self.optimizer, self.config, self.stats);
+        run_dir::save(self.run_dir, &Saved { step: optimizer.step, weights, optimizer, config, stats })?;
+        log::write(&self.run_dir.join(LOG_FILE), &self.entries)?;
+        plot::write(&self.run_dir.join(PLOT_FILE), &self.entries)
+    }
+
+    /// One optimiser step on the next batch of the epoch's order; returns its loss (before the update).
+    fn step(&mut self) -> Result<f64> {
+        let c = self.config;
+        let step = self.optimizer.step;
+        let epoch = step / self.per_epoch;
+        if self.order.0 != epoch {
+            self.order = (epoch, epoch_order(c.seed, epoch, self.data.len()));
+        }
+        let first = ((step % self.per_epoch) as usize) * c.batch;
+        let indices = &self.order.1[first..first + c.batch];
+        let mut rng = StepRng::train(c.seed, step);
         self.batcher.fill(self.data, indices, &c.model, &self.schedule, c.cond_mask_prob, &mut rng)?;
         let batch = self.batcher.view(&c.model);
-        let out = self.tape.forward(weights, &batch);
+        let out = self.tape.forward(&self.weights, &batch);
         self.d_out.resize(out.len(), 0.0);
         let loss = huber_loss(out, &self.batcher.x0, batch.batch, &mut self.d_out);
         if !loss.is_finite() {
-            return Err(Error::NonFinite { step: optimizer.step + 1, loss });
+            return Err(Error::NonFinite { step: step + 1, loss });
         }
-        backward(weights, &batch, &self.tape, &self.d_out, &mut self.grads, &mut self.scratch);
-        optimizer.update(&c.adamw(), weights, &mut self.grads);
+        backward(&self.weights, &batch, &self.tape, &self.d_out, &mut self.grads, &mut self.scratch);
+        self.optimizer.update(&c.adamw(), &mut self.weights, &mut self.grads);
         Ok(loss)
     }
 
     /// Mean loss over the first `valid_windows` validation windows, with the fixed t and ε of
     /// [`StepRng::valid`] and no condition dropout.
-    fn validation(&mut self, weights: &Weights) -> Result<f64> {
+    fn validation(&mut self) -> Result<f64> {
         let (Some(valid), c) = (self.valid, self.config) else { return Ok(f64::NAN) };
         let count = valid.len().min(c.valid_windows);
         let (mut total, mut first) = (0.0, 0);
@@ -217,7 +224,7 @@ impl Loop<'_> {
             let mut rng = StepRng::valid(c.seed, (first / c.batch) as u64);
             self.batcher.fill(valid, &indices, &c.model, &self.schedule, 0.0, &mut rng)?;
             let batch = self.batcher.view(&c.model);
-            let out = self.tape.forward(weights, &batch);
+            let out = self.tape.forward(&self.weights, &batch);
             self.d_out.resize(out.len(), 0.0);
             total += huber_loss(out, &self.batcher.x0, batch.batch, &mut self.d_out) * indices.len() as f64;
             first += indices.len();
