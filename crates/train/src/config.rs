@@ -89,6 +89,24 @@ impl TrainConfig {
         AdamWConfig { lr: self.lr, betas: self.betas, eps: self.eps, weight_decay: self.weight_decay }
     }
 
+    /// The fields that change a run's trajectory and differ between `self` and the configuration a run
+    /// was started with (empty: resuming with `self` continues the run exactly). The schedule fields
+    /// (`steps`, `checkpoint_every`, `keep_last`, `valid_every`, `valid_windows`, `log_every`) may change.
+    pub fn trajectory_changes(&self, saved: &TrainConfig) -> Vec<&'static str> {
+        let fields = [
+            ("lr", self.lr != saved.lr),
+            ("betas", self.betas != saved.betas),
+            ("eps", self.eps != saved.eps),
+            ("weight_decay", self.weight_decay != saved.weight_decay),
+            ("batch", self.batch != saved.batch),
+            ("diffusion_steps", self.diffusion_steps != saved.diffusion_steps),
+            ("cond_mask_prob", self.cond_mask_prob != saved.cond_mask_prob),
+            ("seed", self.seed != saved.seed),
+            ("model", self.model != saved.model),
+        ];
+        fields.into_iter().filter(|(_, differs)| *differs).map(|(name, _)| name).collect()
+    }
+
     /// Checks every field's range; the error names the field.
     pub fn validate(&self) -> Result<()> {
         let bad = |field: &str, why: String| Err(Error::Invalid(format!("{field}: {why}")));

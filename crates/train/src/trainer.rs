@@ -261,6 +261,13 @@ fn start(
     let Some((step, dir)) = existing.last() else {
         return Err(Error::run(run_dir, "has no checkpoint to resume from"));
     };
+    let saved = TrainConfig::read(&dir.join(run_dir::TRAIN_FILE))?;
+    let changed = config.trajectory_changes(&saved);
+    if !changed.is_empty() {
+        let message =
+            format!("resuming needs the run's own {}; the configuration given differs", changed.join(", "));
+        return Err(Error::run(&dir.join(run_dir::TRAIN_FILE), message));
+    }
     let (weights, optimizer) = run_dir::load(dir, &config.model, *step)?;
     let mut entries = log::read(&run_dir.join(LOG_FILE))?;
     entries.retain(|e| e.step <= *step);

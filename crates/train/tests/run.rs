@@ -182,6 +182,11 @@ fn a_run_folder_is_a_checkpoint_that_runs() {
     // Not resuming into an existing run is refused; resuming an empty folder is an error too.
     let err = train(&data, None, &c, dir.path(), options(&stop), &mut |_| {}).unwrap_err().to_string();
     assert!(err.contains("already holds a training run"), "{err}");
+    let other = TrainConfig { lr: 1e-4, seed: 9, ..c.clone() };
+    let err =
+        train(&data, None, &other, dir.path(), TrainOptions { resume: true, ..options(&stop) }, &mut |_| {});
+    let err = err.unwrap_err().to_string();
+    assert!(err.contains("train.toml") && err.contains("lr, seed"), "{err}");
     let empty = tempfile::tempdir().unwrap();
     let err =
         train(&data, None, &c, empty.path(), TrainOptions { resume: true, ..options(&stop) }, &mut |_| {})
