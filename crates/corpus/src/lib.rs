@@ -35,6 +35,7 @@ pub use style::Emotion;
 pub use take::{generate, Take, Word};
 
 use layout::{Existing, TakeName, CORPUS_JSON, GENERATOR, INFO_CSV, TAKE_EXTENSIONS, VECTORS_VEC};
+use rayon::prelude::*;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -138,6 +139,14 @@ struct TakeRecord {
     phrases_s: Vec<(f64, f64)>,
 }
 
+/// An emotion's parameters in `corpus.json`.
+#[derive(Serialize)]
+struct StyleRecord {
+    emotion: &'static str,
+    prosody: style::Prosody,
+    gesture: style::GestureStyle,
+}
+
 #[derive(Serialize)]
 struct Manifest<'a> {
     generator: &'static str,
@@ -147,12 +156,12 @@ struct Manifest<'a> {
     fps: f64,
     vectors: &'static str,
     /// The known relation: each emotion's prosody and gesture parameters.
-    styles: Vec<(&'static str, style::Prosody, style::GestureStyle)>,
+    styles: Vec<StyleRecord>,
     takes: &'a [TakeRecord],
 }
 
 /// Writes the corpus of `config` into `out_dir` (created if missing): per take `<stem>.bvh`, `.wav`
-/// and `.TextGrid`, then `vectors.vec`, `info.csv` and `corpus.json`, each atomically. A folder that
+/// and `.TextGrid` (takes in parallel), then `vectors.vec`, `info.csv` and `corpus.json`, each atomically. A folder that
 /// already holds a corpus is regenerated (takes it listed that the new one lacks are removed); the same
 /// config gives byte-identical files. A non-empty folder that is not a corpus is refused.
 pub fn write(
@@ -170,11 +179,14 @@ pub fn write(
     std::fs::create_dir_all(out_dir).map_err(io)?;
     let names = config.take_names();
     progress.set_length(names.len() as u64);
-    let mut takes = Vec::with_capacity(names.len());
-    for name in &names {
-        takes.push(write_take(out_dir, name, config)?);
-        progress.inc(1);
-    }
+    let takes = names
+        .par_iter()
+        .map(|name| {
+            let record = write_take(out_dir, name, config);
+            progress.inc(1);
+            record
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let stems: Vec<String> = names.iter().map(TakeName::stem).collect();
     remove_stale(out_dir, &stale, &stems)?;
     fileio::write_atomic(
@@ -201,16 +213,11 @@ pub fn write(
 fn write_take(out_dir: &Path, name: &TakeName, config: &CorpusConfig) -> Result<TakeRecord, Error> {
     let stem = name.stem();
     let emotion = Emotion::from_name(name.style).expect("take names use the emotions' names");
-    let motion_error = |source| Error::Motion { name: stem.clone(), source };
-    let take =
-        generate(emotion, config.seed, name.index as u64, config.take_seconds).map_err(motion_error)?;
-    let wav = take.wav_bytes().map_err(|source| Error::Wav { name: stem.clone(), source })?;
-    fileio::write_atomic(&out_dir.join(format!("{stem}.wav")), &wav)?;
-    take.motion.write(out_dir.join(format!("{stem}.bvh"))).map_err(motion_error)?;
-    let grid = textgrid::textgrid(&take.words, take.duration_s);
-    fileio::write_atomic(&out_dir.join(format!("{stem}.TextGrid")), grid.as_bytes())?;
+    let take = generate(emotion, config.seed, name.index as u64, config.take_seconds)
+        .map_err(|source| Error::Motion { name: stem.clone(), source })?;
+    take.write_files(out_dir, &stem)?;
     Ok(TakeRecord {
-        name: stem.clone(),
+        name: stem,
         emotion: emotion.name(),
         validation: name.validation,
         duration_s: take.duration_s,
@@ -245,7 +252,10 @@ fn manifest<'a>(config: &'a CorpusConfig, takes: &'a [TakeRecord]) -> Manifest<'
         sample_rate_hz: prosody::SAMPLE_RATE_HZ,
         fps: gesture::FPS,
         vectors: VECTORS_VEC,
-        styles: Emotion::ALL.iter().map(|e| (e.name(), e.prosody(), e.gesture())).collect(),
+        styles: Emotion::ALL
+            .iter()
+            .map(|e| StyleRecord { emotion: e.name(), prosody: e.prosody(), gesture: e.gesture() })
+            .collect(),
         takes,
     }
 }
@@ -291,6 +301,10 @@ mod tests {
         assert_eq!(json["takes"][3]["emotion"], "Sad");
         assert!(!json["takes"][3]["stresses_s"].as_array().unwrap().is_empty());
         assert!(String::from_utf8_lossy(&first[VECTORS_VEC]).starts_with("44 4\n"));
+        assert_eq!(json["styles"][2]["emotion"], "Happy");
+        assert!(json["styles"][2]["prosody"]["f0_hz"].as_f64().unwrap() > 200.0);
+        assert_eq!(json["styles"][2]["emotion"], "Happy");
+        assert!(json["styles"][2]["prosody"]["f0_hz"].as_f64().unwrap() > 200.0);
 
         write(&small(2), &out, &indicatif::ProgressBar::hidden()).unwrap();
         assert!(files(&out) == first, "regenerating changed the files");

@@ -8,6 +8,7 @@ use crate::speech;
 use crate::style::Emotion;
 use motion::{Bvh, BvhError};
 use serde::Serialize;
+use std::path::Path;
 
 /// A word of the transcript with its span, seconds.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -38,11 +39,27 @@ impl Take {
     pub fn wav_bytes(&self) -> Result<Vec<u8>, hound::Error> {
         speech::wav_bytes(&self.samples)
     }
+
+    /// The transcript as a Praat TextGrid (tier "words").
+    pub fn textgrid(&self) -> String {
+        crate::textgrid::textgrid(&self.words, self.duration_s)
+    }
+
+    /// Writes `<dir>/<stem>.wav`, `.TextGrid` and `.bvh`, each atomically (e.g. held-out speech for a
+    /// demo, with the motion as its reference).
+    pub fn write_files(&self, dir: &Path, stem: &str) -> Result<(), crate::Error> {
+        let wav = self.wav_bytes().map_err(|source| crate::Error::Wav { name: stem.into(), source })?;
+        fileio::write_atomic(&dir.join(format!("{stem}.wav")), &wav)?;
+        fileio::write_atomic(&dir.join(format!("{stem}.TextGrid")), self.textgrid().as_bytes())?;
+        let bvh = dir.join(format!("{stem}.bvh"));
+        self.motion.write(bvh).map_err(|source| crate::Error::Motion { name: stem.into(), source })
+    }
 }
 
 /// Generates take number `index` of `emotion` for `seed`: `duration_s` seconds of speech and motion.
 /// Speech timing, audio noise and motion variation use separate random streams of (seed, emotion,
-/// index), so the same arguments always give the same take.
+/// index), so the same arguments always give the same take. A corpus written by [`crate::write`] uses
+/// indices `0..takes_per_emotion`; any other index gives unseen (held-out) speech and motion.
 pub fn generate(emotion: Emotion, seed: u64, index: u64, duration_s: f64) -> Result<Take, BvhError> {
     let stream = ((emotion as u64) << 32 | index) * 3;
     let prosody = emotion.prosody();
