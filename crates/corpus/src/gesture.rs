@@ -198,70 +198,114 @@ pub fn perform(emotion: Emotion, cues: &Cues, rng: &mut Rng) -> LocalPose {
     pose
 }
 
-/// Local rotations of every joint and the root position at `t_s`.
-fn frame(p: &Performer, j: &Joints, cues: &Cues, t_s: f64) -> ([DQuat; JOINT_COUNT], DVec3) {
-    let st = &p.style;
-    let a = activity(cues, t_s);
-    let (theta, size) = beat_phase(cues, &p.stroke_sizes, st.sharpness, t_s);
-    let (c, s) = (theta.cos(), theta.sin());
-    // Stroke loop radius (joint-angle space, radians).
-    let r = st.stroke_rad * a * size;
-    let sway = (TAU * t_s / st.sway_period_s + p.sway_phase).sin();
-    let sway_slow = (TAU * t_s / (1.7 * st.sway_period_s) + 2.0 * p.sway_phase).sin();
-    let breath = (TAU * t_s / p.breath_period_s).sin();
-    let tremor = st.tremor_rad * (TAU * p.tremor_hz * t_s).sin();
-    let mut rot = [DQuat::IDENTITY; JOINT_COUNT];
+/// The time-varying quantities of one frame.
+struct Moment {
+    /// Speech activity in [0, 1].
+    activity: f64,
+    /// cos θ and sin θ of the beat phase (cos θ = 1 on a beat).
+    c: f64,
+    s: f64,
+    /// Stroke loop radius in joint-angle space, radians.
+    r: f64,
+    /// Stroke size factor at this time (per-beat variation).
+    size: f64,
+    /// Idle oscillations in [−1, 1]: weight-shift sway, a slower sway, breathing; tremor in radians.
+    sway: f64,
+    sway_slow: f64,
+    breath: f64,
+    tremor_rad: f64,
+}
 
-    let lean = st.spine_pitch_rad / 4.0 + 0.12 * r * c;
-    let roll = 0.12 * r * s - 0.004 * sway;
-    for (k, &sp) in j.spine.iter().enumerate() {
-        let breathe = if k == 3 { -0.012 * breath } else { 0.0 };
-        rot[sp] = rz(roll) * rx(lean + breathe) * ry(0.01 * sway_slow);
-    }
-    let nod = st.nod_rad * a;
-    for &n in &j.neck {
-        rot[n] = rz(st.head_roll_rad / 3.0 + 0.6 * nod * s) * rx(st.head_pitch_rad / 3.0 + 0.5 * nod * c);
-    }
-    rot[j.head] = rz(st.head_roll_rad / 3.0 + 0.5 * tremor) * rx(st.head_pitch_rad / 3.0 + 0.3 * nod * c);
-
-    for (side, arm) in j.arms.iter().enumerate() {
-        let w = if side == 0 { p.right_weight } else { p.left_weight };
-        let rw = r * w;
-        let abduction = lerp(0.05, st.arm_abduction_rad, a) + 0.8 * rw * s;
-        let forward = lerp(0.05, st.arm_forward_rad, a) - 0.4 * rw * c;
-        let elbow = lerp(0.25, st.elbow_flex_rad, a) + 0.7 * rw * (0.6 - c);
-        let raise = st.shoulder_raise_rad + 0.01 * breath + 0.15 * rw * (-c);
-        let curl = st.finger_curl_rad * (1.0 + 0.2 * rw * c);
-        let right = [
-            (arm.clavicle, ry(0.2 * rw * s) * rz(-raise)),
-            (arm.arm, rx(-forward) * rz(1.40 - abduction)),
-            (arm.forearm, ry(elbow) * rx(-0.3 * a)),
-            (arm.hand, rz(-0.15 * rw * c + tremor) * rx(0.5 * tremor)),
-        ];
-        let fingers = arm.fingers.iter().enumerate().flat_map(|(finger, chain)| {
-            let scale = if finger == 0 { 0.4 } else { 1.0 };
-            chain.iter().zip([0.6, 0.9, 0.6]).map(move |(&jt, k)| (jt, rz(curl * scale * k)))
-        });
-        for (jt, q) in right.into_iter().chain(fingers) {
-            rot[jt] = if side == 0 { q } else { mirror(q) };
+impl Moment {
+    fn at(p: &Performer, cues: &Cues, t_s: f64) -> Self {
+        let st = &p.style;
+        let activity = activity(cues, t_s);
+        let (theta, size) = beat_phase(cues, &p.stroke_sizes, st.sharpness, t_s);
+        Moment {
+            activity,
+            c: theta.cos(),
+            s: theta.sin(),
+            r: st.stroke_rad * activity * size,
+            size,
+            sway: (TAU * t_s / st.sway_period_s + p.sway_phase).sin(),
+            sway_slow: (TAU * t_s / (1.7 * st.sway_period_s) + 2.0 * p.sway_phase).sin(),
+            breath: (TAU * t_s / p.breath_period_s).sin(),
+            tremor_rad: st.tremor_rad * (TAU * p.tremor_hz * t_s).sin(),
         }
     }
+}
 
+/// Local rotations of every joint and the root position at `t_s`.
+fn frame(p: &Performer, j: &Joints, cues: &Cues, t_s: f64) -> ([DQuat; JOINT_COUNT], DVec3) {
+    let m = Moment::at(p, cues, t_s);
+    let mut rot = [DQuat::IDENTITY; JOINT_COUNT];
+    torso(&p.style, &m, j, &mut rot);
+    for (side, arm) in j.arms.iter().enumerate() {
+        let weight = if side == 0 { p.right_weight } else { p.left_weight };
+        for (joint, q) in arm_rotations(&p.style, &m, arm, weight) {
+            rot[joint] = if side == 0 { q } else { mirror(q) };
+        }
+    }
+    let root = legs_and_root(&p.style, &m, j, &mut rot);
+    (rot, root)
+}
+
+/// Spine posture with its beat loop (lean on the beat, roll across it) and breathing; neck and head
+/// posture with nods on the beats and, for `Old`, tremor.
+fn torso(st: &GestureStyle, m: &Moment, j: &Joints, rot: &mut [DQuat; JOINT_COUNT]) {
+    let lean = st.spine_pitch_rad / 4.0 + 0.12 * m.r * m.c;
+    let roll = 0.12 * m.r * m.s - 0.004 * m.sway;
+    for (k, &joint) in j.spine.iter().enumerate() {
+        let breathe = if k == 3 { -0.012 * m.breath } else { 0.0 };
+        rot[joint] = rz(roll) * rx(lean + breathe) * ry(0.01 * m.sway_slow);
+    }
+    let nod = st.nod_rad * m.activity;
+    let (pitch, tilt) = (st.head_pitch_rad / 3.0, st.head_roll_rad / 3.0);
+    for &joint in &j.neck {
+        rot[joint] = rz(tilt + 0.6 * nod * m.s) * rx(pitch + 0.5 * nod * m.c);
+    }
+    rot[j.head] = rz(tilt + 0.5 * m.tremor_rad) * rx(pitch + 0.3 * nod * m.c);
+}
+
+/// Right-side rotations of one arm (the caller mirrors them for the left): the carriage of the style
+/// plus the beat loop (elbow flexion and shoulder swing on cos θ, abduction on sin θ), a clavicle
+/// shrug loop, a wrist flick and the finger curl, all scaled by the arm's `weight`.
+fn arm_rotations(st: &GestureStyle, m: &Moment, arm: &ArmJoints, weight: f64) -> Vec<(usize, DQuat)> {
+    let (a, rw, c, s) = (m.activity, m.r * weight, m.c, m.s);
+    let abduction = lerp(0.05, st.arm_abduction_rad, a) + 0.8 * rw * s;
+    let forward = lerp(0.05, st.arm_forward_rad, a) - 0.4 * rw * c;
+    let elbow = lerp(0.25, st.elbow_flex_rad, a) + 0.7 * rw * (0.6 - c);
+    let raise = st.shoulder_raise_rad + 0.01 * m.breath - 0.15 * rw * c;
+    let curl = st.finger_curl_rad * (1.0 + 0.2 * rw * c);
+    let mut out = vec![
+        (arm.clavicle, ry(0.2 * rw * s) * rz(-raise)),
+        (arm.arm, rx(-forward) * rz(1.40 - abduction)),
+        (arm.forearm, ry(elbow) * rx(-0.3 * a)),
+        (arm.hand, rz(-0.15 * rw * c + m.tremor_rad) * rx(0.5 * m.tremor_rad)),
+    ];
+    for (finger, chain) in arm.fingers.iter().enumerate() {
+        let scale = if finger == 0 { 0.4 } else { 1.0 };
+        out.extend(chain.iter().zip([0.6, 0.9, 0.6]).map(|(&joint, k)| (joint, rz(curl * scale * k))));
+    }
+    out
+}
+
+/// Knee bend (hips lowered to keep the feet on the ground), the hips' sway and their beat bob; returns
+/// the root position, cm.
+fn legs_and_root(st: &GestureStyle, m: &Moment, j: &Joints, rot: &mut [DQuat; JOINT_COUNT]) -> DVec3 {
     let knee = st.knee_bend_rad;
     for (side, leg) in j.legs.iter().enumerate() {
         let parts = [rx(-knee / 2.0), rx(knee), rx(-knee / 2.0)];
-        for (&jt, q) in leg.iter().zip(parts) {
-            rot[jt] = if side == 0 { q } else { mirror(q) };
+        for (&joint, q) in leg.iter().zip(parts) {
+            rot[joint] = if side == 0 { q } else { mirror(q) };
         }
     }
-    rot[0] = ry(0.03 * sway_slow) * rz(-0.01 * sway);
-
+    rot[0] = ry(0.03 * m.sway_slow) * rz(-0.01 * m.sway);
     let drop_cm = (HIPS_HEIGHT_CM - 10.0) * (1.0 - (knee / 2.0).cos());
-    let bob = st.bounce_cm * a * size;
-    let root = DVec3::new(
-        st.sway_cm * sway + 1.0 * bob * s,
-        HIPS_HEIGHT_CM - drop_cm - 0.5 * bob * c,
-        0.3 * st.sway_cm * sway_slow,
-    );
-    (rot, root)
+    let bob_cm = st.bounce_cm * m.activity * m.size;
+    DVec3::new(
+        st.sway_cm * m.sway + bob_cm * m.s,
+        HIPS_HEIGHT_CM - drop_cm - 0.5 * bob_cm * m.c,
+        0.3 * st.sway_cm * m.sway_slow,
+    )
 }

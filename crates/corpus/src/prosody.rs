@@ -139,9 +139,8 @@ fn place_phrase(
     for (w, entry) in phrase.iter().enumerate() {
         let word_start = cursor;
         for k in 0..entry.syllables.len() {
-            let stressed = entry.stress == Some(k);
             let final_syllable = w == last_word && k + 1 == entry.syllables.len();
-            let s = syllable(entry, k, stressed, final_syllable, cursor, tempo, rng, index);
+            let s = syllable(entry, k, final_syllable, cursor, tempo, index, rng);
             cursor = s.end;
             syllables.push(s);
         }
@@ -156,17 +155,17 @@ fn place_phrase(
     Some(cursor)
 }
 
-#[allow(clippy::too_many_arguments)]
+/// Syllable `k` of `entry` from sample `start`, in phrase number `phrase`.
 fn syllable(
     entry: &Entry,
     k: usize,
-    stressed: bool,
     final_syllable: bool,
     start: usize,
     tempo: f64,
-    rng: &mut Rng,
     phrase: usize,
+    rng: &mut Rng,
 ) -> Syllable {
+    let stressed = entry.stress == Some(k);
     let (onset, vowel) = lexicon::sounds(lexicon::syllable_spelling(entry, k));
     let jitter = rng.range(0.9, 1.1) * tempo;
     let base = if stressed { STRESSED_S } else { UNSTRESSED_S };
