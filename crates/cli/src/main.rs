@@ -43,6 +43,10 @@ enum Command {
     Convert(cmd::model::ConvertArgs),
     /// Evaluate generated motion against reference motion (metrics, report), or `eval frechet A B`.
     Eval(cmd::eval::Args),
+    /// The browser viewer on a motion (and its speech, and a reference beside it).
+    View(cmd::serve::ViewArgs),
+    /// The gesture service: HTTP and WebSocket generation with the viewer.
+    Serve(cmd::serve::ServeArgs),
 }
 
 fn main() -> ExitCode {
@@ -57,6 +61,8 @@ fn main() -> ExitCode {
         Command::Denoise(a) => cmd::model::denoise(a),
         Command::Convert(a) => cmd::model::convert(a),
         Command::Eval(a) => cmd::eval::run(a),
+        Command::View(a) => cmd::serve::view(a),
+        Command::Serve(a) => cmd::serve::serve(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

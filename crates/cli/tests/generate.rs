@@ -14,11 +14,25 @@ fn write_features(dir: &Path, frames: usize, dim: usize) -> PathBuf {
     path
 }
 
-fn generate(ckpt: &Path, stats: &Path, audio: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
-    bin()
-        .arg("generate")
+/// The fixtures `ckpt` (a path under the fixtures) needs with the ZeroEGGS statistics: the checkpoint
+/// and the statistics folder; `None` (the test skips) without fixtures.
+fn with_zeggs_stats(ckpt: &str) -> Option<(PathBuf, PathBuf)> {
+    let (ckpt, mean) = (fileio::fixture(ckpt)?, fileio::fixture("zeggs/dsg_zeggs_mean_1141.npz")?);
+    Some((ckpt, mean.parent()?.to_path_buf()))
+}
+
+/// `ohgesture generate --checkpoint ckpt --stats stats -o out`, for more arguments.
+fn generate_to(ckpt: &Path, stats: &Path, out: &Path) -> Command {
+    let mut cmd = bin();
+    cmd.arg("generate")
         .args(["--checkpoint".as_ref(), ckpt.as_os_str(), "--stats".as_ref(), stats.as_os_str()])
-        .args(["--audio-features".as_ref(), audio.as_os_str(), "-o".as_ref(), out.as_os_str()])
+        .args(["-o".as_ref(), out.as_os_str()]);
+    cmd
+}
+
+fn generate(ckpt: &Path, stats: &Path, audio: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    generate_to(ckpt, stats, out)
+        .args(["--audio-features".as_ref(), audio.as_os_str()])
         .args(["--sampler", "ddim", "--json"])
         .args(extra)
         .output()
@@ -27,13 +41,7 @@ fn generate(ckpt: &Path, stats: &Path, audio: &Path, out: &Path, extra: &[&str])
 
 #[test]
 fn any_length_gives_a_bvh_of_that_duration() {
-    let (Some(ckpt), Some(mean)) = (
-        fileio::fixture("golden/dsg_random_init_state_dict.pt"),
-        fileio::fixture("zeggs/dsg_zeggs_mean_1141.npz"),
-    ) else {
-        return;
-    };
-    let stats = mean.parent().unwrap().to_path_buf();
+    let Some((ckpt, stats)) = with_zeggs_stats("golden/dsg_random_init_state_dict.pt") else { return };
     let dir = tempfile::tempdir().unwrap();
     // 0.5 s, 3.9 s, 4 s and 61 s at 20 fps.
     for (frames, steps) in [(10, "3"), (78, "3"), (80, "3"), (1220, "20")] {
@@ -53,13 +61,7 @@ fn any_length_gives_a_bvh_of_that_duration() {
 
 #[test]
 fn mismatched_inputs_are_clear_errors_and_leave_no_file() {
-    let (Some(ckpt), Some(mean)) = (
-        fileio::fixture("golden/dsg_random_init_state_dict.pt"),
-        fileio::fixture("zeggs/dsg_zeggs_mean_1141.npz"),
-    ) else {
-        return;
-    };
-    let stats = mean.parent().unwrap().to_path_buf();
+    let Some((ckpt, stats)) = with_zeggs_stats("golden/dsg_random_init_state_dict.pt") else { return };
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out.bvh");
     let audio = write_features(dir.path(), 40, 13);
@@ -77,9 +79,8 @@ fn mismatched_inputs_are_clear_errors_and_leave_no_file() {
 
 #[test]
 fn speech_is_encoded_as_the_checkpoint_expects() {
-    let (Some(ckpt), Some(mean), Some(wav), Some(small)) = (
-        fileio::fixture("golden/dsg_random_init_state_dict.pt"),
-        fileio::fixture("zeggs/dsg_zeggs_mean_1141.npz"),
+    let (Some((ckpt, stats)), Some(wav), Some(small)) = (
+        with_zeggs_stats("golden/dsg_random_init_state_dict.pt"),
         fileio::fixture("speech/mfa_dummy_1s.wav"),
         fileio::fixture("golden/wavlm_small_hf.safetensors"),
     ) else {
@@ -88,10 +89,8 @@ fn speech_is_encoded_as_the_checkpoint_expects() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out.bvh");
     let with = |extra: &[&std::ffi::OsStr]| {
-        bin()
-            .arg("generate")
-            .args(["--checkpoint".as_ref(), ckpt.as_os_str(), "--stats".as_ref(), mean.as_os_str()])
-            .args(["--audio".as_ref(), wav.as_os_str(), "-o".as_ref(), out.as_os_str()])
+        generate_to(&ckpt, &stats, &out)
+            .args(["--audio".as_ref(), wav.as_os_str()])
             .args(["--steps", "2"])
             .args(extra)
             .output()
@@ -117,9 +116,8 @@ fn speech_is_encoded_as_the_checkpoint_expects() {
 
 #[test]
 fn a_transcript_feeds_the_text_of_an_ohgesture_checkpoint() {
-    let (Some(ckpt), Some(mean), Some(vectors)) = (
-        fileio::fixture("golden/ohg_random_init.safetensors"),
-        fileio::fixture("zeggs/dsg_zeggs_mean_1141.npz"),
+    let (Some((ckpt, stats)), Some(vectors)) = (
+        with_zeggs_stats("golden/ohg_random_init.safetensors"),
         fileio::fixture("vectors/gensim_EN.1-10.cbow1_wind5_hs0_neg10_size300_smpl1e-05.txt"),
     ) else {
         return;
@@ -134,10 +132,8 @@ fn a_transcript_feeds_the_text_of_an_ohgesture_checkpoint() {
     let audio = write_features(dir.path(), 60, 1024);
     let run_with = |name: &str, text: &[&std::ffi::OsStr]| {
         let out = dir.path().join(name);
-        let run = bin()
-            .arg("generate")
-            .args(["--checkpoint".as_ref(), ckpt.as_os_str(), "--stats".as_ref(), mean.as_os_str()])
-            .args(["--audio-features".as_ref(), audio.as_os_str(), "-o".as_ref(), out.as_os_str()])
+        let run = generate_to(&ckpt, &stats, &out)
+            .args(["--audio-features".as_ref(), audio.as_os_str()])
             .args(["--steps", "2", "--emotion", "neutral"])
             .args(text)
             .output()

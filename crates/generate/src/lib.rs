@@ -11,14 +11,21 @@
 
 mod emotion;
 mod guided;
+pub mod pipeline;
 mod plan;
+mod session;
 mod stitch;
 
 pub use emotion::{parse_emotion, EmotionError};
+pub use pipeline::{
+    Generated, Generator, OutputOptions, Settings, Speech, SpeechEncoder, Stream, SPEECH_RATE_HZ,
+};
 pub use plan::WindowPlan;
+pub use session::Session;
 
-use diffusion::{GaussianNoise, Sampler, Schedule};
-use guided::Guided;
+use diffusion::Sampler;
+use std::path::PathBuf;
+use std::time::Instant;
 
 /// What the model hears and reads, at the motion frame rate, row-major `(frames, dim)`.
 #[derive(Debug, Clone, Copy)]
@@ -73,6 +80,20 @@ pub enum Error {
     Diffusion(#[from] diffusion::Error),
     #[error("{name}: {message}")]
     Input { name: &'static str, message: String },
+    #[error(transparent)]
+    Emotion(#[from] EmotionError),
+    #[error(transparent)]
+    Audio(#[from] audio::Error),
+    #[error(transparent)]
+    Text(#[from] text::Error),
+    #[error(transparent)]
+    Features(#[from] motion::features::FeatureError),
+    #[error(transparent)]
+    Stats(#[from] motion::stats::StatsError),
+    #[error("reading statistics {path}: {source}")]
+    StatsFile { path: PathBuf, source: motion::stats::StatsError },
+    #[error("the time for this generation ran out")]
+    Deadline,
 }
 
 fn input_error(name: &'static str, message: String) -> Error {
@@ -84,35 +105,46 @@ pub fn generate(
     net: &model::Denoiser,
     cond: &Conditions<'_>,
     opts: &Options,
+    progress: impl FnMut(Progress),
+) -> Result<Vec<f32>, Error> {
+    generate_before(net, cond, opts, None, progress)
+}
+
+/// [`generate`], giving up with [`Error::Deadline`] instead of starting a window after `deadline`.
+pub fn generate_before(
+    net: &model::Denoiser,
+    cond: &Conditions<'_>,
+    opts: &Options,
+    deadline: Option<Instant>,
     mut progress: impl FnMut(Progress),
 ) -> Result<Vec<f32>, Error> {
     let config = &net.weights.config;
     let plan = WindowPlan::new(cond.frames, config.network.frames, config.network.seed_frames)?;
-    check(config, cond, opts)?;
-    let schedule = Schedule::cosine(config.network.timestep_table).with_steps(opts.steps)?;
-    let mut rng = GaussianNoise::new(opts.seed);
-    let mut guided = Guided::new(net, opts, plan.window)?;
-    let features = config.network.features;
-    let mut timeline = stitch::Timeline::new(plan, features);
-    let mut seed = opts.first_seed.clone();
+    check_conditions(config, cond)?;
+    let mut session = Session::new(net, opts)?;
+    let mut frames = Vec::with_capacity((plan.windows * plan.stride + plan.seed) * config.network.features);
     for w in 0..plan.windows {
-        guided.set_window(
-            &plan.slice_frames(cond.audio, cond.audio_dim, w),
-            &plan.text(cond, config, w),
-            &seed,
-        );
-        let len = features * plan.window;
-        let window = diffusion::sample(&schedule, opts.sampler, len, &mut rng, &mut guided, |step| {
-            progress(Progress { window: w, windows: plan.windows, step, steps: schedule.len() })
-        })?;
-        let window = stitch::frames_major(&window, features, plan.window);
-        seed = timeline.push(w, window);
+        check_deadline(deadline)?;
+        let audio = plan.slice_frames(cond.audio, cond.audio_dim, w);
+        let steps = session.steps();
+        frames.extend(session.window(&audio, &plan.text(cond, config, w), |step| {
+            progress(Progress { window: w, windows: plan.windows, step, steps })
+        })?);
     }
-    Ok(timeline.finish())
+    frames.extend(session.finish());
+    frames.truncate(plan.frames * config.network.features);
+    Ok(frames)
 }
 
-fn check(config: &model::ModelConfig, cond: &Conditions<'_>, opts: &Options) -> Result<(), Error> {
-    let n = &config.network;
+fn check_deadline(deadline: Option<Instant>) -> Result<(), Error> {
+    match deadline {
+        Some(deadline) if Instant::now() > deadline => Err(Error::Deadline),
+        _ => Ok(()),
+    }
+}
+
+/// Checks the conditions' dimensions against the checkpoint.
+pub fn check_conditions(config: &model::ModelConfig, cond: &Conditions<'_>) -> Result<(), Error> {
     if cond.audio_dim != config.audio.dim {
         return Err(input_error(
             "audio",
@@ -128,38 +160,17 @@ fn check(config: &model::ModelConfig, cond: &Conditions<'_>, opts: &Options) -> 
     match (cond.text, config.variant.has_text()) {
         (Some(t), true) if t.len() != cond.frames * config.text.dim => {
             let dims = t.len() / cond.frames.max(1);
-            return Err(input_error(
+            Err(input_error(
                 "text",
                 format!(
                     "word vectors have {dims} dimensions per frame, the checkpoint expects {}",
                     config.text.dim
                 ),
-            ));
+            ))
         }
         (Some(_), false) => {
-            return Err(input_error("text", format!("the {} checkpoint has no text input", config.variant)));
+            Err(input_error("text", format!("the {} checkpoint has no text input", config.variant)))
         }
-        _ => {}
+        _ => Ok(()),
     }
-    if opts.emotion.len() != config.styles() {
-        return Err(input_error(
-            "emotion",
-            format!("{} weights, the checkpoint has {} emotions", opts.emotion.len(), config.styles()),
-        ));
-    }
-    if let Unconditional::Emotion(e) = &opts.unconditional {
-        if e.len() != config.styles() {
-            return Err(input_error("emotion", format!("{} interpolation weights", e.len())));
-        }
-    }
-    if opts.first_seed.len() != n.seed_frames * n.features {
-        return Err(input_error(
-            "seed",
-            format!("{} values, expected {} frames × {}", opts.first_seed.len(), n.seed_frames, n.features),
-        ));
-    }
-    if !opts.guidance.is_finite() {
-        return Err(input_error("guidance", format!("{} is not a finite number", opts.guidance)));
-    }
-    Ok(())
 }

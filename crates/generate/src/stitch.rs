@@ -1,5 +1,3 @@
-use crate::WindowPlan;
-
 /// `(features, frames)` feature-major (the network's layout) to `(frames, features)` row-major.
 pub fn frames_major(window: &[f32], features: usize, frames: usize) -> Vec<f32> {
     let mut out = vec![0f32; window.len()];
@@ -11,44 +9,51 @@ pub fn frames_major(window: &[f32], features: usize, frames: usize) -> Vec<f32> 
     out
 }
 
-/// The output sequence, assembled window by window (all `(frames, features)` row-major).
+/// The output sequence, assembled window by window (all `(frames, features)` row-major). Each window
+/// finishes the frames before its last `seed` ones; those wait to be cross-faded with the next window.
 pub struct Timeline {
-    plan: WindowPlan,
+    seed: usize,
+    window: usize,
     features: usize,
-    frames: Vec<f32>,
-    /// The previous window's last `seed` frames, not yet written: they are cross-faded with the next.
+    /// The previous window's last `seed` frames, not yet final: they are cross-faded with the next.
     pending: Vec<f32>,
+    pushed: usize,
 }
 
 impl Timeline {
-    pub fn new(plan: WindowPlan, features: usize) -> Self {
-        Self {
-            plan,
-            features,
-            frames: Vec::with_capacity(plan.windows * plan.stride * features),
-            pending: vec![],
-        }
+    /// A timeline of `window`-frame windows whose first `seed` frames overlap the previous window.
+    pub fn new(window: usize, seed: usize, features: usize) -> Self {
+        Self { seed, window, features, pending: vec![], pushed: 0 }
     }
 
-    /// Adds window `w` and returns the next window's seed (this window's last `seed` frames).
-    pub fn push(&mut self, w: usize, mut window: Vec<f32>) -> Vec<f32> {
-        let (s, d) = (self.plan.seed, self.features);
-        if w > 0 {
+    /// The next window's seed: the last window's final `seed` frames (empty before the first push).
+    pub fn seed(&self) -> &[f32] {
+        &self.pending
+    }
+
+    /// Adds the next window and returns the frames it finished: `window − 2·seed` frames for the first
+    /// (its seed frames lead in, its last `seed` wait), `window − seed` frames for every later one (its
+    /// cross-faded seed frames first).
+    pub fn push(&mut self, mut window: Vec<f32>) -> Vec<f32> {
+        let (s, d) = (self.seed, self.features);
+        let head = if self.pushed > 0 {
             align_root(&mut window, &self.pending, d);
             cross_fade(&mut window[..s * d], &self.pending, s, d);
-            self.frames.extend_from_slice(&window[..s * d]);
-        }
-        let tail = (self.plan.window - s) * d;
-        self.frames.extend_from_slice(&window[s * d..tail]);
+            0
+        } else {
+            s * d
+        };
+        let tail = (self.window - s) * d;
         self.pending = window[tail..].to_vec();
-        self.pending.clone()
+        self.pushed += 1;
+        window.truncate(tail);
+        window.drain(..head);
+        window
     }
 
-    /// The whole sequence, trimmed to the plan's length.
-    pub fn finish(mut self) -> Vec<f32> {
-        self.frames.extend_from_slice(&self.pending);
-        self.frames.truncate(self.plan.frames * self.features);
-        self.frames
+    /// The frames still pending after the last window (its final `seed` frames).
+    pub fn finish(self) -> Vec<f32> {
+        self.pending
     }
 }
 
@@ -91,14 +96,15 @@ mod tests {
     #[test]
     fn windows_join_with_root_alignment_and_cross_fade() {
         // 6-frame windows with 2 seed frames (stride 4), 4 features; 9 output frames need 3 windows.
-        let plan = WindowPlan::new(9, 6, 2).unwrap();
-        let mut t = Timeline::new(plan, 4);
+        let mut t = Timeline::new(6, 2, 4);
         let window = |v: f32| vec![v; 6 * 4];
-        let seed = t.push(0, window(1.0));
-        assert_eq!(seed, vec![1.0; 2 * 4]);
-        t.push(1, window(4.0));
-        t.push(2, window(7.0));
-        let out = t.finish();
+        let mut out = t.push(window(1.0));
+        assert_eq!(out.len(), 2 * 4, "the first window finishes the frames between its seed and its tail");
+        assert_eq!(t.seed(), &[1.0; 2 * 4][..]);
+        out.extend(t.push(window(4.0)));
+        out.extend(t.push(window(7.0)));
+        out.extend(t.finish());
+        out.truncate(9 * 4);
         assert_eq!(out.len(), 9 * 4);
         // Each window's 2 seed frames fade from the previous window: 1/3 and 2/3 of the way.
         let feature3: Vec<f32> = out.chunks(4).map(|f| f[3]).collect();

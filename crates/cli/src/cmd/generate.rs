@@ -3,12 +3,9 @@
 use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
 use diffusion::Sampler;
-use generate::{parse_emotion, Conditions, Options, Progress, Unconditional};
+use generate::{Generator, OutputOptions, Progress, Settings, Speech};
 use indicatif::{ProgressBar, ProgressStyle};
-use model::{Checkpoint, ModelConfig, Variant};
-use motion::features::layout::DIMS;
-use motion::features::{decode, encode_bvh, DecodeOptions, FrameRate};
-use motion::stats::Stats;
+use model::Variant;
 use motion::{Bvh, ReadOptions};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -107,120 +104,73 @@ pub struct GenerateArgs {
 
 pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     let started = Instant::now();
-    let ckpt = Checkpoint::load(&args.checkpoint, args.variant)?;
-    let stats = load_stats(args.stats.as_deref().or(ckpt.stats.as_deref()), &args.checkpoint)?;
-    let config = ckpt.config.clone();
-    let net = ckpt.denoiser()?;
-    let audio = speech_features(&args, &config)?;
-    let frames = audio.rows();
+    let generator = Generator::load(&args.checkpoint, args.variant, args.stats.as_deref())?;
+    let generator = match (&args.audio, &args.wavlm) {
+        (Some(_), Some(weights)) if generator.needs_wavlm() => {
+            generator.with_wavlm(super::audio::load_wavlm(weights, None)?)
+        }
+        _ => generator,
+    };
+    let speech = speech_features(&args, &generator)?;
     let text = match (&args.text_features, &args.transcript, &args.vectors) {
-        (Some(path), _, _) => Some(text_frames(path, frames, config.text.dim)?),
+        (Some(path), _, _) => Some(text_frames(path, speech.frames, generator.config().text.dim)?),
         (None, Some(transcript), Some(vectors)) => {
-            Some(align_transcript(transcript, vectors, frames, &config)?)
+            Some(align_transcript(&generator, transcript, vectors, speech.frames)?)
         }
         _ => None,
     };
-    if text.is_none() && config.variant.has_text() {
-        tracing::warn!(
-            "the {} checkpoint reads text; without --text-features it hears silence",
-            config.variant
-        );
-    }
-    let opts = options(&args, &config, &stats)?;
-    let cond = Conditions { frames, audio: &audio.data, audio_dim: audio.row_len(), text: text.as_deref() };
-    let bar = progress_bar(frames.div_ceil(config.network.frames - config.network.seed_frames) * opts.steps);
-    let sampling = Instant::now();
-    let normalised = generate::generate(&net, &cond, &opts, |p: Progress| {
+    let settings = settings(&args)?;
+    let config = generator.config();
+    let stride = config.network.frames - config.network.seed_frames;
+    let bar = progress_bar(speech.frames.div_ceil(stride) * settings.steps);
+    let generated = generator.generate(&speech, text.as_deref(), &settings, |p: Progress| {
         bar.set_position((p.window * p.steps + p.step) as u64);
         bar.set_message(format!("window {}/{}", p.window + 1, p.windows));
     })?;
     bar.finish_and_clear();
-    let sampling_s = sampling.elapsed().as_secs_f64();
-    let bvh = to_bvh(&normalised, &stats, &config, &args)?;
+    let output = OutputOptions { fps: args.fps, repeat_frames: args.repeat_frames, smooth: !args.no_smooth };
+    let bvh = generator.to_bvh(&generated.normalised, &output)?;
     bvh.write(&args.output).with_context(|| format!("writing {}", args.output.display()))?;
-    let seconds = frames as f64 / config.fps;
+    let seconds = generated.frames as f64 / generator.config().fps;
     if args.json {
         let summary = serde_json::json!({
             "output": args.output, "frames": bvh.frames(), "fps": args.fps, "seconds": seconds,
-            "model_frames": frames, "steps": opts.steps, "sampler": format!("{:?}", opts.sampler),
-            "guidance": opts.guidance, "seed": opts.seed, "sampling_s": sampling_s,
-            "wall_s": started.elapsed().as_secs_f64(), "real_time_factor": sampling_s / seconds,
+            "model_frames": generated.frames, "steps": generated.steps,
+            "sampler": format!("{:?}", settings.sampler), "guidance": settings.guidance, "seed": settings.seed,
+            "sampling_s": generated.sampling_s, "wall_s": started.elapsed().as_secs_f64(),
+            "real_time_factor": generated.sampling_s / seconds,
         });
         println!("{summary}");
     }
     Ok(())
 }
 
-fn load_stats(path: Option<&Path>, checkpoint: &Path) -> anyhow::Result<Stats> {
-    let Some(path) = path else {
-        bail!("{}: no stats.safetensors in the checkpoint; give --stats", checkpoint.display());
-    };
-    let stats = Stats::load(path).with_context(|| format!("reading statistics {}", path.display()))?;
-    if stats.dims() != DIMS {
-        bail!("{}: statistics have {} dimensions, the gesture features {DIMS}", path.display(), stats.dims());
-    }
-    Ok(stats)
-}
-
 /// Audio features at the model's rate: read from --audio-features, or encoded from --audio with the
 /// encoder the checkpoint names.
-fn speech_features(args: &GenerateArgs, config: &ModelConfig) -> anyhow::Result<fileio::Array<f32>> {
+fn speech_features(args: &GenerateArgs, generator: &Generator) -> anyhow::Result<Speech> {
     let (Some(path), None) = (&args.audio, &args.audio_features) else {
         let path = args.audio_features.as_deref().expect("clap requires --audio or --audio-features");
-        return read_frames(path, "--audio-features");
+        let array = read_frames(path, "--audio-features")?;
+        return Ok(Speech { frames: array.rows(), dim: array.row_len(), data: array.data });
     };
     let mut options = audio::LoadOptions::default();
     if args.loudness {
         options = options.with_loudness();
     }
     let wave = audio::load(path, &options).with_context(|| format!("reading {}", path.display()))?;
-    let encoder = config.audio.encoder.as_str();
-    let features = if encoder.starts_with("wavlm") {
-        let Some(weights) = &args.wavlm else {
-            bail!("the checkpoint listens through {encoder}: give its weights with --wavlm");
-        };
-        if config.fps != 20.0 {
-            bail!(
-                "WavLM features follow the peers' 20 fps windows; the checkpoint runs at {} fps",
-                config.fps
-            );
-        }
-        let wavlm = super::audio::load_wavlm(weights, None)?;
-        wavlm.encode_motion_rate(&wave.samples, audio::wavlm::encode::Layer::Last, &mut |_, _| {})?
-    } else if encoder == "acoustic" {
-        audio::acoustic::encode(&wave.samples, wave.sample_rate_hz, config.fps)?
-    } else {
-        bail!("the checkpoint's audio encoder '{encoder}' is not one ohgesture has (wavlm-large, acoustic)");
-    };
-    if features.rows == 0 {
-        bail!("{}: {:.3} s of speech is too short for one motion frame", path.display(), wave.duration_s());
-    }
-    Ok(fileio::Array::new(vec![features.rows, features.cols], features.data))
+    generator.encode_speech(&wave.samples).with_context(|| format!("{}", path.display()))
 }
 
-/// The transcript's word vectors on the motion frames (OHGesture's alignment, subword vectors for
-/// unknown words when the vectors are a fastText .bin).
+/// The transcript's word vectors on the motion frames.
 fn align_transcript(
+    generator: &Generator,
     path: &Path,
     vectors: &Path,
     frames: usize,
-    config: &ModelConfig,
 ) -> anyhow::Result<Vec<f32>> {
     let transcript = text::read_transcript(path, &text::ReadOptions::default())?;
-    if !transcript.timed {
-        bail!(
-            "{}: the transcript has no word times; align it first (e.g. Montreal Forced Aligner)",
-            path.display()
-        );
-    }
     let vectors = text::Vectors::open(vectors, &text::CachePolicy::Beside)?;
-    if vectors.dim() != config.text.dim {
-        bail!("--vectors: {} dimensions, the checkpoint expects {}", vectors.dim(), config.text.dim);
-    }
-    let oov = if vectors.subwords().is_some() { text::Oov::Subword } else { text::Oov::Zeros };
-    let options =
-        text::AlignOptions { fps: config.fps, n_frames: frames, oov, lookup: text::Lookup::Fallback };
-    Ok(text::align(&transcript.words, &vectors, &options)?.data)
+    generator.align_words(&transcript, &vectors, frames).with_context(|| format!("{}", path.display()))
 }
 
 fn read_frames(path: &Path, option: &str) -> anyhow::Result<fileio::Array<f32>> {
@@ -260,79 +210,29 @@ fn text_frames(path: &Path, frames: usize, dim: usize) -> anyhow::Result<Vec<f32
     Ok(data)
 }
 
-fn options(args: &GenerateArgs, config: &ModelConfig, stats: &Stats) -> anyhow::Result<Options> {
+fn settings(args: &GenerateArgs) -> anyhow::Result<Settings> {
     let sampler = match args.sampler {
         SamplerName::Ddpm => Sampler::Ddpm,
         SamplerName::Ddim => Sampler::ddim(args.eta)?,
     };
-    let emotion = parse_emotion(&args.emotion, &config.emotions, args.intensity)?;
-    let unconditional = match &args.interpolate_from {
-        Some(e2) => Unconditional::Emotion(parse_emotion(e2, &config.emotions, args.intensity)?),
-        None => Unconditional::Null,
+    let seed_motion = match &args.seed_motion {
+        Some(path) => Some(
+            Bvh::read(path, ReadOptions::default())
+                .with_context(|| format!("--seed-motion {}", path.display()))?,
+        ),
+        None => None,
     };
-    let first_seed = match &args.seed_motion {
-        Some(path) => seed_from_bvh(path, config, stats)?,
-        None => mean_pose_seed(stats, config.network.seed_frames)?,
-    };
-    Ok(Options {
+    Ok(Settings {
+        emotion: args.emotion.clone(),
+        intensity: args.intensity,
+        interpolate_from: args.interpolate_from.clone(),
         sampler,
         steps: args.steps,
         guidance: args.guidance,
-        unconditional,
-        emotion,
-        first_seed,
         seed: args.seed,
+        seed_motion,
+        deadline: None,
     })
-}
-
-/// The mean pose as a real, still pose: the statistics' mean with its 6-d rotations orthonormalised and
-/// every velocity zero, normalised and held for the seed frames (the peers seed with the per-dimension
-/// mean, which is not a pose, G.8).
-fn mean_pose_seed(stats: &Stats, seed_frames: usize) -> anyhow::Result<Vec<f32>> {
-    let still = motion::features::still_pose(&stats.mean);
-    let normalised = stats.normalise(&still)?;
-    Ok(normalised.iter().map(|&v| v as f32).cycle().take(seed_frames * DIMS).collect())
-}
-
-/// The last seed frames of a BVH at the model's rate, normalised (the first frame repeated if short).
-fn seed_from_bvh(path: &Path, config: &ModelConfig, stats: &Stats) -> anyhow::Result<Vec<f32>> {
-    let bvh = Bvh::read(path, ReadOptions::default())?;
-    let encoded = encode_bvh(&bvh, FrameRate::Fps(config.fps))
-        .with_context(|| format!("--seed-motion {}", path.display()))?;
-    let n = config.network.seed_frames;
-    let rows: Vec<usize> =
-        (0..n).map(|k| (encoded.frames + k).saturating_sub(n).min(encoded.frames - 1)).collect();
-    let picked: Vec<f64> =
-        rows.iter().flat_map(|&r| encoded.values[r * DIMS..(r + 1) * DIMS].iter().copied()).collect();
-    Ok(stats.normalise(&picked)?.iter().map(|&v| v as f32).collect())
-}
-
-/// Denormalises and decodes to a BVH that lasts as long as the audio: `frames / model fps` seconds at
-/// `--fps` (the last pose held for the final fraction of a model frame).
-fn to_bvh(
-    normalised: &[f32],
-    stats: &Stats,
-    config: &ModelConfig,
-    args: &GenerateArgs,
-) -> anyhow::Result<Bvh> {
-    let values: Vec<f64> = normalised.iter().map(|&v| f64::from(v)).collect();
-    let raw = stats.denormalise(&values)?;
-    let opts = DecodeOptions {
-        input_fps: config.fps,
-        output_fps: args.fps,
-        smooth: !args.no_smooth,
-        repeat_frames: args.repeat_frames,
-    };
-    let mut bvh = decode(&raw, &opts)?;
-    let want = (normalised.len() / DIMS) as f64 * args.fps / config.fps;
-    let want = want.round() as usize;
-    let per_frame = bvh.skeleton.channel_count();
-    while bvh.frames() < want {
-        let last = bvh.values[bvh.values.len() - per_frame..].to_vec();
-        bvh.values.extend_from_slice(&last);
-    }
-    bvh.values.truncate(want.max(1) * per_frame);
-    Ok(bvh)
 }
 
 fn progress_bar(total: usize) -> ProgressBar {

@@ -5,4 +5,5 @@ pub mod eval;
 pub mod features;
 pub mod generate;
 pub mod model;
+pub mod serve;
 pub mod text;

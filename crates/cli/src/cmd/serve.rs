@@ -1,0 +1,152 @@
+//! `ohgesture view` (the browser viewer on a motion) and `ohgesture serve` (the gesture service).
+
+use anyhow::Context;
+use clap::Args;
+use generate::Generator;
+use model::Variant;
+use serve::{Limits, Service, ViewFiles};
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+#[derive(Args)]
+#[command(after_help = "Examples:
+  ohgesture view out.bvh --audio speech.wav
+  ohgesture view out.bvh --compare reference.bvh --emotion happy --addr 127.0.0.1:8000 --open")]
+pub struct ViewArgs {
+    /// The motion to show (BVH).
+    motion: PathBuf,
+    /// The speech to play in sync (WAV, FLAC, anything the browser plays).
+    #[arg(long)]
+    audio: Option<PathBuf>,
+    /// A reference motion shown beside it (BVH).
+    #[arg(long)]
+    compare: Option<PathBuf>,
+    /// The emotion label shown.
+    #[arg(long)]
+    emotion: Option<String>,
+    /// Where to listen; port 0 picks a free port.
+    #[arg(long, default_value = "127.0.0.1:0")]
+    addr: SocketAddr,
+    /// Listen on a non-loopback address too.
+    #[arg(long)]
+    public: bool,
+    /// Open the page in the default browser (xdg-open).
+    #[arg(long)]
+    open: bool,
+    /// Print the URL as JSON ({"url": ..}).
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+#[command(after_help = "Examples:
+  ohgesture serve --checkpoint run/
+  ohgesture serve --checkpoint model.pt --stats stats/ --wavlm wavlm-large/ --addr 127.0.0.1:8080 --queue 8
+  curl -F audio=@speech.wav -F emotion=happy -F steps=20 http://127.0.0.1:8080/v1/generate -o out.bvh")]
+pub struct ServeArgs {
+    /// Checkpoint folder, or a bare .pt / .safetensors (then give --stats).
+    #[arg(long)]
+    checkpoint: PathBuf,
+    /// Network variant, overriding what the checkpoint implies.
+    #[arg(long)]
+    variant: Option<Variant>,
+    /// Gesture statistics; default: the checkpoint folder's.
+    #[arg(long)]
+    stats: Option<PathBuf>,
+    /// WavLM weights, for checkpoints that listen through WavLM.
+    #[arg(long)]
+    wavlm: Option<PathBuf>,
+    /// Word vectors for uploaded transcripts (text-conditioned checkpoints).
+    #[arg(long)]
+    vectors: Option<PathBuf>,
+    /// Where to listen; port 0 picks a free port.
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    addr: SocketAddr,
+    /// Listen on a non-loopback address too.
+    #[arg(long)]
+    public: bool,
+    /// Jobs admitted at once (running or waiting, streams included); more get 503 with Retry-After.
+    #[arg(long, default_value_t = 4)]
+    queue: usize,
+    /// Generations running at once.
+    #[arg(long, default_value_t = 1)]
+    workers: usize,
+    /// Largest request body, in MiB.
+    #[arg(long, default_value_t = 16.0)]
+    max_body_mb: f64,
+    /// Longest speech per request or stream, in seconds.
+    #[arg(long, default_value_t = 60.0)]
+    max_seconds: f64,
+    /// Wall time per request, in seconds (504 past it).
+    #[arg(long, default_value_t = 120.0)]
+    timeout_s: f64,
+    /// Most reverse steps a request may ask for.
+    #[arg(long, default_value_t = 1000)]
+    max_steps: usize,
+    /// Seconds a refused client is told to wait (Retry-After).
+    #[arg(long, default_value_t = 2)]
+    retry_after_s: u32,
+    /// Print the URL as JSON ({"url": ..}).
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn view(args: ViewArgs) -> anyhow::Result<()> {
+    let files = ViewFiles::read(&args.motion, args.compare.as_deref(), args.audio.as_deref(), args.emotion)?;
+    let (json, open) = (args.json, args.open);
+    serve::serve_blocking(args.addr, args.public, files.router(), |addr| announce(addr, json, open))?;
+    Ok(())
+}
+
+pub fn serve(args: ServeArgs) -> anyhow::Result<()> {
+    let generator = Generator::load(&args.checkpoint, args.variant, args.stats.as_deref())?;
+    let generator = match &args.wavlm {
+        Some(weights) => generator.with_wavlm(super::audio::load_wavlm(weights, None)?),
+        None if generator.needs_wavlm() => {
+            anyhow::bail!(
+                "the checkpoint listens through {}: give its weights with --wavlm",
+                generator.config().audio.encoder
+            )
+        }
+        None => generator,
+    };
+    let vectors = match &args.vectors {
+        Some(path) => Some(Arc::new(
+            text::Vectors::open(path, &text::CachePolicy::Beside)
+                .with_context(|| format!("--vectors {}", path.display()))?,
+        )),
+        None => None,
+    };
+    let limits = Limits {
+        max_body_bytes: (args.max_body_mb * 1024.0 * 1024.0) as usize,
+        max_seconds: args.max_seconds,
+        timeout: Duration::try_from_secs_f64(args.timeout_s).context("--timeout-s")?,
+        max_steps: args.max_steps,
+    };
+    let service = Service {
+        generator: Arc::new(generator),
+        vectors,
+        queue: serve::queue::Queue::new(args.queue, args.workers, args.retry_after_s),
+        limits,
+    };
+    let json = args.json;
+    serve::serve_blocking(args.addr, args.public, service.router(), |addr| announce(addr, json, false))?;
+    Ok(())
+}
+
+/// Prints the URL on stdout (the first line a script reads) and opens it if asked.
+fn announce(addr: SocketAddr, json: bool, open: bool) {
+    let url = format!("http://{addr}/");
+    if json {
+        println!("{}", serde_json::json!({ "url": url }));
+    } else {
+        println!("{url}");
+    }
+    if open {
+        if let Err(e) = std::process::Command::new("xdg-open").arg(&url).spawn() {
+            tracing::warn!("could not open a browser (xdg-open: {e}); open {url} yourself");
+        }
+    }
+}

@@ -1,0 +1,414 @@
+//! Speech in, BVH out, over one loaded checkpoint: the one pipeline that `ohgesture generate`, the
+//! service (`ohgesture serve`) and the demo share.
+//!
+//! A [`Generator`] holds the denoiser, the gesture statistics and the speech encoder the checkpoint was
+//! trained with, loaded once. [`Generator::encode_speech`] turns 16 kHz mono samples into features at
+//! the motion rate, [`Generator::generate`] samples normalised motion, [`Generator::to_bvh`] decodes it.
+//! [`Stream`] does the same for speech that arrives in chunks, window by window.
+
+use crate::{input_error, parse_emotion, Conditions, Error, Options, Progress, Session, Unconditional};
+use audio::wavlm::WavLm;
+use diffusion::Sampler;
+use model::{Checkpoint, Denoiser, ModelConfig, Variant};
+use motion::features::layout::DIMS;
+use motion::features::{decode, encode_bvh, DecodeOptions, FrameRate};
+use motion::stats::Stats;
+use motion::Bvh;
+use std::path::{Path, PathBuf};
+
+use std::time::Instant;
+
+/// Sample rate of the speech the encoders take, in Hz.
+pub const SPEECH_RATE_HZ: u32 = 16_000;
+
+/// How the checkpoint hears speech (its `config.toml` `audio.encoder`).
+pub enum SpeechEncoder {
+    /// The 57-d acoustic features of `audio::acoustic`.
+    Acoustic,
+    /// WavLM's last layer, interpolated to the motion rate (the peers' features).
+    WavLm(Box<WavLm>),
+}
+
+/// Speech features at the motion rate, `(frames, dim)` row-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Speech {
+    pub frames: usize,
+    pub dim: usize,
+    pub data: Vec<f32>,
+}
+
+/// How the decoded motion is written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OutputOptions {
+    /// Frames per second of the BVH (reached by slerp).
+    pub fps: f64,
+    /// The peers' frame repetition instead of interpolation.
+    pub repeat_frames: bool,
+    /// Savitzky-Golay smoothing before decoding.
+    pub smooth: bool,
+}
+
+impl Default for OutputOptions {
+    fn default() -> Self {
+        Self { fps: 60.0, repeat_frames: false, smooth: true }
+    }
+}
+
+/// Everything one generation is asked for besides the speech.
+#[derive(Debug, Clone)]
+pub struct Settings {
+    /// A name (happy, sad, …) or a mix such as `happy=0.7,sad=0.3`.
+    pub emotion: String,
+    /// Scale of the emotion weights.
+    pub intensity: f32,
+    /// Emotion interpolation: the unconditional branch takes this emotion instead of c∅.
+    pub interpolate_from: Option<String>,
+    pub sampler: Sampler,
+    /// Reverse steps per window.
+    pub steps: usize,
+    /// Classifier-free guidance γ.
+    pub guidance: f32,
+    pub seed: u64,
+    /// Start from the last frames of this motion (ZeroEGGS skeleton) instead of the mean pose.
+    pub seed_motion: Option<Bvh>,
+    /// Give up with [`Error::Deadline`] when a window would start after this instant.
+    pub deadline: Option<Instant>,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            emotion: "neutral".into(),
+            intensity: 1.0,
+            interpolate_from: None,
+            sampler: Sampler::Ddim { eta: 0.0 },
+            steps: 50,
+            guidance: 1.0,
+            seed: 0,
+            seed_motion: None,
+            deadline: None,
+        }
+    }
+}
+
+/// Normalised motion from [`Generator::generate`].
+#[derive(Debug, Clone)]
+pub struct Generated {
+    /// `(frames, 1141)` row-major, normalised.
+    pub normalised: Vec<f32>,
+    /// Frames at the model's rate.
+    pub frames: usize,
+    /// Reverse steps per window.
+    pub steps: usize,
+    /// Wall time of the sampling, in seconds.
+    pub sampling_s: f64,
+}
+
+/// A checkpoint, its statistics and its speech encoder, ready to generate again and again.
+pub struct Generator {
+    net: Denoiser,
+    stats: Stats,
+    encoder: Option<SpeechEncoder>,
+    source: PathBuf,
+}
+
+impl Generator {
+    /// Loads `checkpoint` (a folder, `.pt` or `.safetensors`) with its statistics: `stats`, else the
+    /// folder's `stats.safetensors`. The acoustic encoder is built in; WavLM checkpoints need
+    /// [`Generator::with_wavlm`] before they can encode speech.
+    pub fn load(checkpoint: &Path, variant: Option<Variant>, stats: Option<&Path>) -> Result<Self, Error> {
+        let ckpt = Checkpoint::load(checkpoint, variant)?;
+        let Some(stats_path) = stats.map(Path::to_path_buf).or(ckpt.stats.clone()) else {
+            return Err(input_error(
+                "stats",
+                format!(
+                    "{}: no stats.safetensors in the checkpoint; give the statistics",
+                    checkpoint.display()
+                ),
+            ));
+        };
+        let stats = Stats::load(&stats_path)
+            .map_err(|source| Error::StatsFile { path: stats_path.clone(), source })?;
+        if stats.dims() != DIMS {
+            return Err(input_error(
+                "stats",
+                format!("{}: {} dimensions, the gesture features {DIMS}", stats_path.display(), stats.dims()),
+            ));
+        }
+        let encoder = (ckpt.config.audio.encoder == "acoustic").then_some(SpeechEncoder::Acoustic);
+        Ok(Self { net: ckpt.denoiser()?, stats, encoder, source: checkpoint.to_path_buf() })
+    }
+
+    /// Gives a WavLM checkpoint its speech encoder.
+    pub fn with_wavlm(mut self, wavlm: WavLm) -> Self {
+        self.encoder = Some(SpeechEncoder::WavLm(Box::new(wavlm)));
+        self
+    }
+
+    pub fn config(&self) -> &ModelConfig {
+        &self.net.weights.config
+    }
+
+    pub fn denoiser(&self) -> &Denoiser {
+        &self.net
+    }
+
+    pub fn stats(&self) -> &Stats {
+        &self.stats
+    }
+
+    /// Where the checkpoint was read from.
+    pub fn source(&self) -> &Path {
+        &self.source
+    }
+
+    /// Whether the checkpoint listens through WavLM (and so needs [`Generator::with_wavlm`]).
+    pub fn needs_wavlm(&self) -> bool {
+        self.config().audio.encoder.starts_with("wavlm")
+    }
+
+    /// Speech features at the motion rate from 16 kHz mono `samples`, with the checkpoint's encoder.
+    pub fn encode_speech(&self, samples: &[f32]) -> Result<Speech, Error> {
+        let config = self.config();
+        let encoder = config.audio.encoder.as_str();
+        let features = match &self.encoder {
+            Some(SpeechEncoder::Acoustic) => audio::acoustic::encode(samples, SPEECH_RATE_HZ, config.fps)?,
+            Some(SpeechEncoder::WavLm(wavlm)) => {
+                if config.fps != 20.0 {
+                    return Err(input_error(
+                        "audio",
+                        format!(
+                            "WavLM features follow the peers' 20 fps windows; the checkpoint runs at {} fps",
+                            config.fps
+                        ),
+                    ));
+                }
+                wavlm.encode_motion_rate(samples, audio::wavlm::encode::Layer::Last, &mut |_, _| {})?
+            }
+            None if self.needs_wavlm() => {
+                return Err(input_error(
+                    "audio",
+                    format!("the checkpoint listens through {encoder}: give its weights with --wavlm"),
+                ));
+            }
+            None => {
+                return Err(input_error(
+                    "audio",
+                    format!("unknown audio encoder '{encoder}' (known: wavlm-large, acoustic)"),
+                ));
+            }
+        };
+        if features.rows == 0 {
+            let seconds = samples.len() as f64 / f64::from(SPEECH_RATE_HZ);
+            return Err(input_error(
+                "audio",
+                format!("{seconds:.3} s of speech is too short for one motion frame"),
+            ));
+        }
+        Ok(Speech { frames: features.rows, dim: features.cols, data: features.data })
+    }
+
+    /// The transcript's word vectors on `frames` motion frames (OHGesture's alignment; subword vectors
+    /// for unknown words when the vectors have them).
+    pub fn align_words(
+        &self,
+        transcript: &text::Transcript,
+        vectors: &text::Vectors,
+        frames: usize,
+    ) -> Result<Vec<f32>, Error> {
+        let config = self.config();
+        if !transcript.timed {
+            return Err(input_error(
+                "transcript",
+                "the transcript has no word times; align it first (e.g. Montreal Forced Aligner)".into(),
+            ));
+        }
+        if vectors.dim() != config.text.dim {
+            return Err(input_error(
+                "vectors",
+                format!("{} dimensions, the checkpoint expects {}", vectors.dim(), config.text.dim),
+            ));
+        }
+        let oov = if vectors.subwords().is_some() { text::Oov::Subword } else { text::Oov::Zeros };
+        let options =
+            text::AlignOptions { fps: config.fps, n_frames: frames, oov, lookup: text::Lookup::Fallback };
+        Ok(text::align(&transcript.words, vectors, &options)?.data)
+    }
+
+    /// The sampler options of `settings` for this checkpoint: emotion weights and the first seed.
+    pub fn options(&self, settings: &Settings) -> Result<Options, Error> {
+        let config = self.config();
+        let emotion = parse_emotion(&settings.emotion, &config.emotions, settings.intensity)?;
+        let unconditional = match &settings.interpolate_from {
+            Some(e2) => Unconditional::Emotion(parse_emotion(e2, &config.emotions, settings.intensity)?),
+            None => Unconditional::Null,
+        };
+        let first_seed = match &settings.seed_motion {
+            Some(bvh) => self.seed_from_bvh(bvh)?,
+            None => self.mean_pose_seed()?,
+        };
+        Ok(Options {
+            sampler: settings.sampler,
+            steps: settings.steps,
+            guidance: settings.guidance,
+            unconditional,
+            emotion,
+            first_seed,
+            seed: settings.seed,
+        })
+    }
+
+    /// Normalised motion as long as `speech`; `text` is `(frames, text_dim)` word vectors or none.
+    pub fn generate(
+        &self,
+        speech: &Speech,
+        text: Option<&[f32]>,
+        settings: &Settings,
+        mut progress: impl FnMut(Progress),
+    ) -> Result<Generated, Error> {
+        if text.is_none() && self.config().variant.has_text() {
+            tracing::warn!(
+                "the {} checkpoint reads text; without a transcript it hears silence",
+                self.config().variant
+            );
+        }
+        let opts = self.options(settings)?;
+        let cond = Conditions { frames: speech.frames, audio: &speech.data, audio_dim: speech.dim, text };
+        let started = Instant::now();
+        let normalised = crate::generate_before(&self.net, &cond, &opts, settings.deadline, &mut progress)?;
+        Ok(Generated {
+            normalised,
+            frames: speech.frames,
+            steps: opts.steps,
+            sampling_s: started.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// Denormalises and decodes to a BVH that lasts as long as the input: `frames / model fps` seconds
+    /// at `output.fps` (the last pose held for the final fraction of a model frame).
+    pub fn to_bvh(&self, normalised: &[f32], output: &OutputOptions) -> Result<Bvh, Error> {
+        let values: Vec<f64> = normalised.iter().map(|&v| f64::from(v)).collect();
+        let raw = self.stats.denormalise(&values)?;
+        let fps = self.config().fps;
+        let opts = DecodeOptions {
+            input_fps: fps,
+            output_fps: output.fps,
+            smooth: output.smooth,
+            repeat_frames: output.repeat_frames,
+        };
+        let mut bvh = decode(&raw, &opts)?;
+        let want = ((normalised.len() / DIMS) as f64 * output.fps / fps).round() as usize;
+        let per_frame = bvh.skeleton.channel_count();
+        while bvh.frames() < want {
+            let last = bvh.values[bvh.values.len() - per_frame..].to_vec();
+            bvh.values.extend_from_slice(&last);
+        }
+        bvh.values.truncate(want.max(1) * per_frame);
+        Ok(bvh)
+    }
+
+    /// A stream over speech that arrives in chunks.
+    pub fn stream(&self, settings: &Settings) -> Result<Stream<'_>, Error> {
+        let opts = self.options(settings)?;
+        Ok(Stream {
+            generator: self,
+            session: Session::new(&self.net, &opts)?,
+            samples: vec![],
+            emitted: 0,
+            deadline: settings.deadline,
+        })
+    }
+
+    /// The mean pose as a real, still pose: the statistics' mean with its 6-d rotations orthonormalised
+    /// and every velocity zero, normalised and held for the seed frames (the peers seed with the
+    /// per-dimension mean, which is not a pose, G.8).
+    fn mean_pose_seed(&self) -> Result<Vec<f32>, Error> {
+        let still = motion::features::still_pose(&self.stats.mean);
+        let normalised = self.stats.normalise(&still)?;
+        let n = self.config().network.seed_frames;
+        Ok(normalised.iter().map(|&v| v as f32).cycle().take(n * DIMS).collect())
+    }
+
+    /// The last seed frames of a BVH at the model's rate, normalised (the first frame repeated if short).
+    fn seed_from_bvh(&self, bvh: &Bvh) -> Result<Vec<f32>, Error> {
+        let encoded = encode_bvh(bvh, FrameRate::Fps(self.config().fps))?;
+        let n = self.config().network.seed_frames;
+        let rows = (0..n).map(|k| (encoded.frames + k).saturating_sub(n).min(encoded.frames - 1));
+        let picked: Vec<f64> =
+            rows.flat_map(|r| encoded.values[r * DIMS..(r + 1) * DIMS].iter().copied()).collect();
+        let normalised = self.stats.normalise(&picked)?;
+        Ok(normalised.iter().map(|&v| v as f32).collect())
+    }
+}
+
+/// Generation over speech that arrives in chunks: each window is sampled as soon as the speech covers
+/// it, so the first frames come one window of speech (4 s published) plus one window's sampling after
+/// the speech starts. For the acoustic encoder the frames are exactly those of [`Generator::generate`]
+/// on the whole speech; WavLM features are re-encoded over the speech so far and may differ slightly at
+/// the edges. Speech is 16 kHz mono; text-conditioned models hear silence.
+pub struct Stream<'g> {
+    generator: &'g Generator,
+    session: Session<'g>,
+    samples: Vec<f32>,
+    /// Normalised frames handed out so far.
+    emitted: usize,
+    deadline: Option<Instant>,
+}
+
+impl Stream<'_> {
+    /// Seconds of speech received.
+    pub fn duration_s(&self) -> f64 {
+        self.samples.len() as f64 / f64::from(SPEECH_RATE_HZ)
+    }
+
+    /// Adds 16 kHz mono `samples` and samples every window the speech now covers; returns the
+    /// normalised `(frames, 1141)` frames finished (often none).
+    pub fn push(&mut self, samples: &[f32]) -> Result<Vec<f32>, Error> {
+        self.samples.extend_from_slice(samples);
+        let config = self.generator.config();
+        let stride = config.network.frames - config.network.seed_frames;
+        let covered = |w: usize| {
+            (self.samples.len() as f64 * config.fps / f64::from(SPEECH_RATE_HZ)) as usize >= (w + 1) * stride
+        };
+        if !covered(self.session.window_index()) {
+            return Ok(vec![]);
+        }
+        let speech = self.generator.encode_speech(&self.samples)?;
+        let mut out = vec![];
+        while speech.frames >= (self.session.window_index() + 1) * stride {
+            out.extend(self.next_window(&speech)?);
+        }
+        self.emitted += out.len() / DIMS;
+        Ok(out)
+    }
+
+    /// The speech has ended: samples the remaining windows and returns the last frames, so that all
+    /// frames handed out last as long as the speech.
+    pub fn finish(mut self) -> Result<Vec<f32>, Error> {
+        let speech = self.generator.encode_speech(&self.samples)?;
+        let config = self.generator.config();
+        let plan = crate::WindowPlan::new(speech.frames, config.network.frames, config.network.seed_frames)?;
+        let mut out = vec![];
+        while self.session.window_index() < plan.windows {
+            out.extend(self.next_window(&speech)?);
+        }
+        out.extend(self.session.finish());
+        out.truncate(speech.frames.saturating_sub(self.emitted) * DIMS);
+        Ok(out)
+    }
+
+    fn next_window(&mut self, speech: &Speech) -> Result<Vec<f32>, Error> {
+        crate::check_deadline(self.deadline)?;
+        let config = self.generator.config();
+        let plan = crate::WindowPlan::new(speech.frames, config.network.frames, config.network.seed_frames)?;
+        let cond =
+            Conditions { frames: speech.frames, audio: &speech.data, audio_dim: speech.dim, text: None };
+        crate::check_conditions(config, &cond)?;
+        let w = self.session.window_index();
+        self.session.window(
+            &plan.slice_frames(&speech.data, speech.dim, w),
+            &plan.text(&cond, config, w),
+            |_| {},
+        )
+    }
+}

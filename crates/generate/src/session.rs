@@ -1,0 +1,100 @@
+//! Window-by-window generation: one [`Session`] walks the windows of a sequence in order, so speech
+//! that arrives over time (a stream) is generated as soon as each window's conditions are known, with
+//! exactly the result [`crate::generate`] gives on the whole input.
+
+use crate::guided::Guided;
+use crate::stitch::{frames_major, Timeline};
+use crate::{input_error, Error, Options, Unconditional};
+use diffusion::{GaussianNoise, Schedule};
+
+/// The sampler state carried from window to window: the noise stream, the stitched timeline and the
+/// seed of the next window.
+pub struct Session<'a> {
+    schedule: Schedule,
+    sampler: diffusion::Sampler,
+    rng: GaussianNoise,
+    guided: Guided<'a>,
+    timeline: Timeline,
+    first_seed: Vec<f32>,
+    window: usize,
+    features: usize,
+    next: usize,
+}
+
+impl<'a> Session<'a> {
+    /// Checks `opts` against the network and prepares the first window.
+    pub fn new(net: &'a model::Denoiser, opts: &Options) -> Result<Self, Error> {
+        let config = &net.weights.config;
+        check_options(config, opts)?;
+        let n = &config.network;
+        Ok(Self {
+            schedule: Schedule::cosine(n.timestep_table).with_steps(opts.steps)?,
+            sampler: opts.sampler,
+            rng: GaussianNoise::new(opts.seed),
+            guided: Guided::new(net, opts, n.frames)?,
+            timeline: Timeline::new(n.frames, n.seed_frames, n.features),
+            first_seed: opts.first_seed.clone(),
+            window: n.frames,
+            features: n.features,
+            next: 0,
+        })
+    }
+
+    /// Index of the next window.
+    pub fn window_index(&self) -> usize {
+        self.next
+    }
+
+    /// Reverse steps per window.
+    pub fn steps(&self) -> usize {
+        self.schedule.len()
+    }
+
+    /// Samples the next window from its conditions, audio `(window, audio_dim)` and text
+    /// `(window, text_dim)` for text models, and returns the normalised `(frames, features)` frames it
+    /// finished (see [`Timeline::push`]). `on_step` gets the steps done so far.
+    pub fn window(
+        &mut self,
+        audio: &[f32],
+        text: &Option<Vec<f32>>,
+        on_step: impl FnMut(usize),
+    ) -> Result<Vec<f32>, Error> {
+        let seed = if self.next == 0 { self.first_seed.as_slice() } else { self.timeline.seed() };
+        self.guided.set_window(audio, text, seed);
+        let len = self.features * self.window;
+        let window =
+            diffusion::sample(&self.schedule, self.sampler, len, &mut self.rng, &mut self.guided, on_step)?;
+        self.next += 1;
+        Ok(self.timeline.push(frames_major(&window, self.features, self.window)))
+    }
+
+    /// The frames still pending after the last window.
+    pub fn finish(self) -> Vec<f32> {
+        self.timeline.finish()
+    }
+}
+
+fn check_options(config: &model::ModelConfig, opts: &Options) -> Result<(), Error> {
+    let n = &config.network;
+    if opts.emotion.len() != config.styles() {
+        return Err(input_error(
+            "emotion",
+            format!("{} weights, the checkpoint has {} emotions", opts.emotion.len(), config.styles()),
+        ));
+    }
+    if let Unconditional::Emotion(e) = &opts.unconditional {
+        if e.len() != config.styles() {
+            return Err(input_error("emotion", format!("{} interpolation weights", e.len())));
+        }
+    }
+    if opts.first_seed.len() != n.seed_frames * n.features {
+        return Err(input_error(
+            "seed",
+            format!("{} values, expected {} frames × {}", opts.first_seed.len(), n.seed_frames, n.features),
+        ));
+    }
+    if !opts.guidance.is_finite() {
+        return Err(input_error("guidance", format!("{} is not a finite number", opts.guidance)));
+    }
+    Ok(())
+}

@@ -1,0 +1,183 @@
+//! `ohgesture serve`: the gesture service over one loaded generator.
+//!
+//! | route | does |
+//! |---|---|
+//! | `POST /v1/generate` | multipart fields below → BVH text or JSON frames |
+//! | `GET /v1/health` | `{ ok, model, variant, encoder, fps, emotions, queue: { depth, capacity } }` |
+//! | `WS /v1/stream` | audio chunks in, motion frames out window by window (see [`crate::stream`]) |
+//! | `GET /` | the viewer with the upload form |
+//!
+//! Generate fields: `audio` (WAV/FLAC file, required), `transcript` (a timed transcript file, for text
+//! models on a server with `--vectors`), `emotion`, `intensity`, `sampler` (ddim|ddpm), `steps`, `eta`,
+//! `guidance`, `seed`, `format` (bvh|json), `fps` (of the answer, 60), `smooth` (true|false).
+
+use crate::queue::Queue;
+use crate::request::{read_form, Form, Format};
+use crate::{assets, motion_json, ApiError};
+use axum::extract::multipart::MultipartRejection;
+use axum::extract::{DefaultBodyLimit, Multipart, State};
+use axum::http::{header, StatusCode};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use axum::{Json, Router};
+use generate::{Generator, OutputOptions};
+use serde_json::json;
+use std::io::Write;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// What one request may ask for.
+#[derive(Debug, Clone)]
+pub struct Limits {
+    /// Largest request body, in bytes (the audio file and the fields).
+    pub max_body_bytes: usize,
+    /// Longest speech, in seconds (also the longest stream).
+    pub max_seconds: f64,
+    /// Wall time per request, queueing included.
+    pub timeout: Duration,
+    /// Most reverse steps per window.
+    pub max_steps: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            max_body_bytes: 16 << 20,
+            max_seconds: 60.0,
+            timeout: Duration::from_secs(120),
+            max_steps: 1000,
+        }
+    }
+}
+
+/// The shared state of the service.
+pub struct Service {
+    pub generator: Arc<Generator>,
+    pub vectors: Option<Arc<text::Vectors>>,
+    pub queue: Queue,
+    pub limits: Limits,
+}
+
+impl Service {
+    /// The routes, with the body limit applied to every request.
+    pub fn router(self) -> Router {
+        let body_limit = self.limits.max_body_bytes;
+        let emotions = self.generator.config().emotions.clone();
+        let config = json!({
+            "motion": null, "compare": null, "audio": null, "emotion": null,
+            "upload": true, "emotions": emotions,
+        });
+        assets::router()
+            .route("/config.json", get(move || async move { Json(config) }))
+            .route("/v1/health", get(health))
+            .route("/v1/generate", post(generate))
+            .route("/v1/stream", get(crate::stream::upgrade))
+            .fallback(not_found)
+            .with_state(Arc::new(self))
+            .layer(DefaultBodyLimit::max(body_limit))
+            .layer(tower_http::trace::TraceLayer::new_for_http())
+    }
+}
+
+/// 404 as JSON, for every path the routes do not know.
+pub async fn not_found() -> ApiError {
+    ApiError::new(StatusCode::NOT_FOUND, "no such resource")
+}
+
+async fn health(State(app): State<Arc<Service>>) -> Json<serde_json::Value> {
+    let config = app.generator.config();
+    let model = app.generator.source().file_name().map(|n| n.to_string_lossy().into_owned());
+    Json(json!({
+        "ok": true,
+        "model": model,
+        "variant": config.variant.name(),
+        "encoder": config.audio.encoder,
+        "fps": config.fps,
+        "emotions": config.emotions,
+        "text": app.vectors.is_some() && config.variant.has_text(),
+        "queue": { "depth": app.queue.depth(), "capacity": app.queue.capacity() },
+    }))
+}
+
+async fn generate(
+    State(app): State<Arc<Service>>,
+    multipart: Result<Multipart, MultipartRejection>,
+) -> Result<Response, ApiError> {
+    let multipart = multipart
+        .map_err(|e| ApiError::new(e.status(), format!("expected a multipart form: {}", e.body_text())))?;
+    let started = Instant::now();
+    let ticket = app.queue.admit()?;
+    let form = read_form(multipart).await?;
+    let job_app = app.clone();
+    let deadline = started + app.limits.timeout;
+    let job = app.queue.run(ticket, move || run_job(&job_app, form, deadline));
+    match tokio::time::timeout_at(deadline.into(), job).await {
+        Ok(result) => result?,
+        Err(_) => Err(ApiError::new(
+            StatusCode::GATEWAY_TIMEOUT,
+            "the generation ran past this server's time limit",
+        )),
+    }
+}
+
+/// Decode, encode, generate and write one request, on the blocking pool.
+fn run_job(app: &Service, form: Form, deadline: Instant) -> Result<Response, ApiError> {
+    let samples = decode_speech(&form.audio, app.limits.max_seconds)?;
+    let generator = &app.generator;
+    let speech = generator.encode_speech(&samples).map_err(ApiError::from_generate)?;
+    let text = match &form.transcript {
+        Some(bytes) => Some(align_transcript(app, bytes, speech.frames)?),
+        None => None,
+    };
+    let mut settings = form.sampling.settings(app.limits.max_steps)?;
+    settings.deadline = Some(deadline);
+    let generated =
+        generator.generate(&speech, text.as_deref(), &settings, |_| {}).map_err(ApiError::from_generate)?;
+    let output = OutputOptions { fps: form.fps, smooth: form.smooth, ..OutputOptions::default() };
+    let bvh = generator.to_bvh(&generated.normalised, &output).map_err(ApiError::from_generate)?;
+    tracing::info!("generated {} frames in {:.2} s", bvh.frames(), generated.sampling_s);
+    Ok(match form.format {
+        Format::Bvh => {
+            ([(header::CONTENT_TYPE, "text/plain; charset=utf-8")], bvh.to_string()).into_response()
+        }
+        Format::Json => Json(motion_json::motion(&bvh)).into_response(),
+    })
+}
+
+/// 16 kHz mono samples of an uploaded file (through a private temporary file: the audio crate reads
+/// files), refusing speech longer than `max_seconds`.
+pub fn decode_speech(bytes: &[u8], max_seconds: f64) -> Result<Vec<f32>, ApiError> {
+    let mut file =
+        tempfile::NamedTempFile::new().map_err(|e| ApiError::internal(format!("temporary file: {e}")))?;
+    file.write_all(bytes).map_err(|e| ApiError::internal(format!("temporary file: {e}")))?;
+    let options = audio::LoadOptions { max_duration_s: max_seconds, ..audio::LoadOptions::default() };
+    match audio::load(file.path(), &options) {
+        Ok(wave) => Ok(wave.samples),
+        Err(audio::Error::TooLong { duration_s, max_s, .. }) => Err(ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            format!("audio: {duration_s:.1} s of speech is longer than this server's limit of {max_s:.1} s"),
+        )),
+        Err(audio::Error::Unsupported { what, .. } | audio::Error::Corrupt { what, .. }) => {
+            Err(ApiError::bad_request(format!("audio: not a WAV or FLAC file this server can read ({what})")))
+        }
+        Err(audio::Error::Empty { .. }) => Err(ApiError::bad_request("audio: the file has no samples")),
+        Err(other) => Err(ApiError::bad_request(format!("audio: {other}"))),
+    }
+}
+
+fn align_transcript(app: &Service, bytes: &[u8], frames: usize) -> Result<Vec<f32>, ApiError> {
+    if !app.generator.config().variant.has_text() {
+        return Err(ApiError::bad_request("transcript: this model has no text input"));
+    }
+    let Some(vectors) = &app.vectors else {
+        return Err(ApiError::bad_request(
+            "transcript: this server has no word vectors (start it with --vectors)",
+        ));
+    };
+    let text = text::decode(bytes)
+        .map_err(|e| ApiError::bad_request(e.at(std::path::Path::new("transcript")).to_string()))?;
+    let format = text::Format::sniff(&text);
+    let transcript = text::parse_transcript(&text, format, None)
+        .map_err(|e| ApiError::bad_request(e.at(std::path::Path::new("transcript")).to_string()))?;
+    app.generator.align_words(&transcript, vectors, frames).map_err(ApiError::from_generate)
+}

@@ -1,0 +1,94 @@
+//! `ohgesture view`: the viewer on files read once at start. The router only knows their fixed URLs
+//! (`/files/motion.bvh`, `/files/compare.bvh`, `/files/speech`), so no request path reaches the disk.
+
+use crate::assets;
+use axum::routing::get;
+use axum::{Json, Router};
+use motion::{Bvh, ReadOptions};
+use serde_json::json;
+use std::path::Path;
+
+/// What the page shows, in memory.
+#[derive(Debug, Clone)]
+pub struct ViewFiles {
+    /// The motion (BVH text).
+    pub motion: String,
+    /// A reference motion shown beside it (BVH text).
+    pub compare: Option<String>,
+    /// The speech, with its content type.
+    pub audio: Option<(Vec<u8>, &'static str)>,
+    /// The emotion label shown.
+    pub emotion: Option<String>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ViewError {
+    #[error("{path}: {source}")]
+    Read { path: String, source: std::io::Error },
+    #[error(transparent)]
+    Bvh(#[from] motion::BvhError),
+}
+
+impl ViewFiles {
+    /// Reads the files, checking that the motions are BVH files the viewer can play.
+    pub fn read(
+        motion: &Path,
+        compare: Option<&Path>,
+        audio: Option<&Path>,
+        emotion: Option<String>,
+    ) -> Result<Self, ViewError> {
+        let read_bvh = |path: &Path| -> Result<String, ViewError> {
+            Bvh::read(path, ReadOptions::default())?;
+            std::fs::read_to_string(path)
+                .map_err(|source| ViewError::Read { path: path.display().to_string(), source })
+        };
+        let audio = match audio {
+            Some(path) => {
+                let bytes = std::fs::read(path)
+                    .map_err(|source| ViewError::Read { path: path.display().to_string(), source })?;
+                Some((bytes, audio_type(path)))
+            }
+            None => None,
+        };
+        Ok(Self { motion: read_bvh(motion)?, compare: compare.map(read_bvh).transpose()?, audio, emotion })
+    }
+
+    /// The viewer page, its configuration and the files.
+    pub fn router(self) -> Router {
+        let config = json!({
+            "motion": "/files/motion.bvh",
+            "compare": self.compare.as_ref().map(|_| "/files/compare.bvh"),
+            "audio": self.audio.as_ref().map(|_| "/files/speech"),
+            "emotion": self.emotion,
+            "upload": false,
+        });
+        let mut router = assets::router()
+            .route("/config.json", get(move || async move { Json(config) }))
+            .route("/files/motion.bvh", get(bvh_file(self.motion)));
+        if let Some(compare) = self.compare {
+            router = router.route("/files/compare.bvh", get(bvh_file(compare)));
+        }
+        if let Some((bytes, content_type)) = self.audio {
+            router =
+                router.route("/files/speech", get(move || async move { assets::file(content_type, bytes) }));
+        }
+        router.fallback(crate::service::not_found)
+    }
+}
+
+fn bvh_file(
+    text: String,
+) -> impl Fn() -> std::future::Ready<axum::response::Response> + Clone + Send + 'static {
+    move || std::future::ready(assets::file("text/plain; charset=utf-8", text.clone().into_bytes()))
+}
+
+/// The content type of a speech file, by its extension.
+fn audio_type(path: &Path) -> &'static str {
+    match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        Some("wav") => "audio/wav",
+        Some("flac") => "audio/flac",
+        Some("mp3") => "audio/mpeg",
+        Some("ogg") => "audio/ogg",
+        _ => "application/octet-stream",
+    }
+}

@@ -1,0 +1,106 @@
+//! The viewer end to end in headless Chromium (Debian's `chromium`; skipped with a message without it):
+//! the page loads three.js from the binary, draws both skeletons, counts the joints and plays.
+mod common;
+
+use generate::{Generator, OutputOptions, Settings};
+use serve::ViewFiles;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const CHROMIUM: &str = "/usr/bin/chromium";
+
+/// A generated motion as BVH text: `seconds` of the test speech, `seed` for the sampler.
+fn generated(generator: &Generator, seconds: f64, seed: u64) -> String {
+    let speech = generator.encode_speech(&common::speech_samples(seconds)).unwrap();
+    let settings = Settings { emotion: "happy".into(), steps: 3, seed, ..Settings::default() };
+    let motion = generator.generate(&speech, None, &settings, |_| {}).unwrap();
+    generator.to_bvh(&motion.normalised, &OutputOptions::default()).unwrap().to_string()
+}
+
+/// Headless Chromium on `url` with a fresh profile, after `budget_ms` of virtual time.
+fn chromium(url: &str, budget_ms: u32, extra: &[String]) -> std::process::Output {
+    let profile = tempfile::tempdir().unwrap();
+    Command::new(CHROMIUM)
+        .args(["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run"])
+        .args(["--disable-background-networking", "--disable-component-update", "--disable-sync"])
+        .args(["--enable-unsafe-swiftshader", "--use-angle=swiftshader", "--window-size=1000,600"])
+        .arg(format!("--user-data-dir={}", profile.path().display()))
+        .arg(format!("--virtual-time-budget={budget_ms}"))
+        .args(extra)
+        .arg(url)
+        .output()
+        .expect("running chromium")
+}
+
+/// The page's `<body data-*>` state after `budget_ms`: (joints, frame, time in seconds, frames
+/// rendered).
+fn page_state(url: &str, budget_ms: u32) -> (usize, usize, f64, usize) {
+    let run = chromium(url, budget_ms, &["--dump-dom".to_string()]);
+    let dom = String::from_utf8_lossy(&run.stdout);
+    let attr = |name: &str| -> String {
+        let key = format!("data-{name}=\"");
+        let start = dom.find(&key).unwrap_or_else(|| {
+            panic!("no {key} in the page: {dom}\n{}", String::from_utf8_lossy(&run.stderr))
+        }) + key.len();
+        dom[start..].split('"').next().unwrap().to_string()
+    };
+    let number = |name: &str| attr(name).parse::<f64>().unwrap();
+    (number("joints") as usize, number("frame") as usize, number("time"), number("rendered") as usize)
+}
+
+/// Luminance variance and the counts of the generated (blue) and reference (orange) figures' pixels.
+fn inspect(png_path: &Path) -> (f64, usize, usize) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(png_path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let channels = info.color_type.samples();
+    let pixels: Vec<&[u8]> = buf[..info.buffer_size()].chunks(channels).collect();
+    let luma: Vec<f64> =
+        pixels.iter().map(|p| 0.299 * p[0] as f64 + 0.587 * p[1] as f64 + 0.114 * p[2] as f64).collect();
+    let mean = luma.iter().sum::<f64>() / luma.len() as f64;
+    let variance = luma.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / luma.len() as f64;
+    let blue = pixels.iter().filter(|p| p[2] > 150 && p[2] as i32 - p[0] as i32 > 60).count();
+    let orange = pixels.iter().filter(|p| p[0] > 150 && p[0] as i32 - p[2] as i32 > 60).count();
+    (variance, blue, orange)
+}
+
+#[test]
+fn the_viewer_draws_both_skeletons_and_plays() {
+    if !Path::new(CHROMIUM).exists() {
+        println!("skipped: {CHROMIUM} is missing (apt-get install -y chromium)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let Some(ckpt) = common::checkpoint(dir.path()) else { return };
+    let generator = Generator::load(&ckpt, None, None).unwrap();
+    let files = ViewFiles {
+        motion: generated(&generator, 4.0, 1),
+        compare: Some(generated(&generator, 4.0, 2)),
+        audio: None,
+        emotion: Some("happy".into()),
+    };
+    let runtime = tokio::runtime::Runtime::new().unwrap();
+    let addr = runtime.block_on(common::start(files.router()));
+    let url = format!("http://{addr}/");
+
+    // Virtual time pauses while the page loads and software WebGL renders slowly on a busy machine, so
+    // one long budget: the clock is 0 when the motions are shown and has moved on by a later frame.
+    let (joints, frame, time, rendered) = page_state(&url, 3000);
+    assert_eq!(joints, motion::zeggs::JOINT_COUNT, "the ZeroEGGS skeleton has 75 joints");
+    assert!(
+        rendered >= 2 && time > 0.0 && frame > 0,
+        "time advances: frame {frame} at {time} s, {rendered} rendered"
+    );
+
+    let shot: PathBuf = std::env::temp_dir().join("ohgesture-viewer-test.png");
+    let run = chromium(&url, 2000, &[format!("--screenshot={}", shot.display())]);
+    assert!(shot.is_file(), "no screenshot: {}", String::from_utf8_lossy(&run.stderr));
+    let (variance, blue, orange) = inspect(&shot);
+    println!(
+        "screenshot: {} (luminance variance {variance:.1}, {blue} blue and {orange} orange pixels)",
+        shot.display()
+    );
+    assert!(variance > 20.0, "the canvas is blank (variance {variance})");
+    assert!(blue > 200 && orange > 200, "both figures are drawn: {blue} blue, {orange} orange pixels");
+}
