@@ -50,6 +50,10 @@ enum Command {
     Corpus(cmd::corpus::Args),
     /// Train a model on a prepared dataset (resumable; the run folder is a checkpoint).
     Train(cmd::train::TrainArgs),
+    /// The browser viewer on a motion (and its speech, and a reference beside it).
+    View(cmd::serve::ViewArgs),
+    /// The gesture service: HTTP and WebSocket generation with the viewer.
+    Serve(cmd::serve::ServeArgs),
 }
 
 fn main() -> ExitCode {
@@ -68,6 +72,8 @@ fn main() -> ExitCode {
         Command::Prepare(a) => cmd::prepare::run(a),
         Command::Corpus(a) => cmd::corpus::run(a),
         Command::Train(a) => cmd::train::run(a),
+        Command::View(a) => cmd::serve::view(a),
+        Command::Serve(a) => cmd::serve::serve(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -7,5 +7,6 @@ pub mod features;
 pub mod generate;
 pub mod model;
 pub mod prepare;
+pub mod serve;
 pub mod text;
 pub mod train;
