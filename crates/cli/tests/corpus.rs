@@ -66,3 +66,11 @@ fn refuses_a_folder_that_is_not_a_corpus() {
     assert!(err.contains("not empty") && err.contains("keep.txt"), "{err}");
     assert!(!Path::new(&dir.path().join("corpus.json")).exists());
 }
+
+#[test]
+fn help_shows_an_example() {
+    let run = ohgesture(&["corpus", "--help"]);
+    assert!(run.status.success());
+    let help = String::from_utf8_lossy(&run.stdout);
+    assert!(help.contains("Example:") && help.contains("--takes-per-emotion"), "{help}");
+}

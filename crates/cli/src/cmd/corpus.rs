@@ -8,15 +8,17 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 /// Write a deterministic synthetic corpus: speech (WAV), transcripts (TextGrid), word vectors and
-/// motion (BVH, 60 fps, ZeroEGGS skeleton) in six emotions, with beat gestures on the stressed syllables.
-///
-/// The folder follows the ZeroEGGS layout (`NNN_<Style>_<k>_x_1_0.{bvh,wav,TextGrid}`, `info.csv`,
-/// the last take of each style flagged validation), plus `vectors.vec` and `corpus.json` (the
-/// configuration and the ground truth: words, stresses and phrases of every take). The same options
-/// always give the same bytes.
-///
-/// Example: ohgesture corpus -o data/synthetic --takes-per-emotion 8 --seconds 20
+/// motion (BVH, 60 fps, ZeroEGGS skeleton) in six emotions, with beat gestures on the stressed syllables;
+/// the layout is in `after_help`.
 #[derive(ClapArgs)]
+#[command(
+    after_help = "Writes NNN_<Style>_<k>_x_1_0.{bvh,wav,TextGrid} per take (six emotions; the last take of \
+each is flagged validation in info.csv), vectors.vec and corpus.json (configuration and ground truth: words, \
+stressed syllables, phrases). The same options always give the same bytes.
+
+Example:
+  ohgesture corpus -o data/synthetic --takes-per-emotion 8 --seconds 20"
+)]
 pub struct Args {
     /// Output folder (created; an existing one must be empty or hold a corpus, which is regenerated).
     #[arg(short, long)]
