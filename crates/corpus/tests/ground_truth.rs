@@ -76,3 +76,37 @@ fn corpus_files_keep_the_speech_to_gesture_relation() {
     assert!(f.bc_own - f.bc_shifted >= 0.1, "BC gain {:.3}", f.bc_own - f.bc_shifted);
     assert!(f.recall >= 0.8, "onset recall {:.3}", f.recall);
 }
+
+/// The evaluation's own emotion classifier (PCA of upper-body windows + Gaussian naive Bayes), fitted
+/// on two takes per emotion, recognises a third, unseen take of each emotion from its motion alone.
+#[test]
+fn the_evaluation_classifier_tells_the_six_emotions_apart() {
+    use eval::extractor::Extractor;
+    use eval::windows::WindowSpec;
+    let upper = |e: corpus::Emotion, index: u64| {
+        let take = corpus::generate(e, 11, index, 10.0).unwrap();
+        Take::from_bvh(&take.motion).unwrap().select(&ZEGGS_UPPER_BODY).unwrap()
+    };
+    let (mut train, mut labels) = (Vec::new(), Vec::new());
+    for e in corpus::Emotion::ALL {
+        for index in 0..2 {
+            train.push(upper(e, index));
+            labels.push(Some(e.name().to_string()));
+        }
+    }
+    let joints = ZEGGS_UPPER_BODY.iter().map(|s| s.to_string()).collect();
+    let refs: Vec<_> = train.iter().collect();
+    let ex = Extractor::train(&refs, &labels, joints, WindowSpec::GENEA_30, 16).unwrap();
+    let classifier = ex.classifier.as_ref().unwrap();
+    let (mut hits, mut windows) = (0, 0);
+    for e in corpus::Emotion::ALL {
+        let z = ex.encode(&upper(e, 2)).unwrap();
+        let right = z.chunks_exact(ex.latent()).filter(|z| classifier.predict(z) == e.name()).count();
+        eprintln!("{e:?}: {right} of {} windows", z.len() / ex.latent());
+        hits += right;
+        windows += z.len() / ex.latent();
+    }
+    let accuracy = hits as f64 / windows as f64;
+    eprintln!("emotion accuracy on unseen takes: {accuracy:.3} over {windows} windows");
+    assert!(accuracy >= 0.9, "accuracy {accuracy:.3}");
+}
