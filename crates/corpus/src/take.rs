@@ -164,6 +164,7 @@ mod tests {
         for f in 0..pose.frames {
             assert!(world[f * 75..(f + 1) * 75].iter().all(|p| p.y > -1.0), "frame {f} below ground");
             let (hips, head) = (at(f, "Hips"), at(f, "HeadEnd"));
+            assert!(hips.x.abs() < 5.0 && hips.z.abs() < 5.0, "frame {f}: the root drifts to {hips}");
             assert!(head.y > at(f, "RightArm").y + 5.0, "frame {f}");
             for hand in ["RightHand", "LeftHand"] {
                 let h: DVec3 = at(f, hand);
