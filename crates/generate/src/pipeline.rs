@@ -362,8 +362,8 @@ impl Stream<'_> {
     }
 
     /// Adds 16 kHz mono `samples` and samples every window the speech now covers; returns the
-    /// normalised `(frames, 1141)` frames finished (often none).
-    pub fn push(&mut self, samples: &[f32]) -> Result<Vec<f32>, Error> {
+    /// normalised `(frames, 1141)` frames each of them finished, in order (often no window).
+    pub fn push(&mut self, samples: &[f32]) -> Result<Vec<Vec<f32>>, Error> {
         self.samples.extend_from_slice(samples);
         let config = self.generator.config();
         let stride = config.network.frames - config.network.seed_frames;
@@ -374,27 +374,37 @@ impl Stream<'_> {
             return Ok(vec![]);
         }
         let speech = self.generator.encode_speech(&self.samples)?;
-        let mut out = vec![];
+        let mut windows = vec![];
         while speech.frames >= (self.session.window_index() + 1) * stride {
-            out.extend(self.next_window(&speech)?);
+            let frames = self.next_window(&speech)?;
+            self.emitted += frames.len() / DIMS;
+            windows.push(frames);
         }
-        self.emitted += out.len() / DIMS;
-        Ok(out)
+        Ok(windows)
     }
 
-    /// The speech has ended: samples the remaining windows and returns the last frames, so that all
-    /// frames handed out last as long as the speech.
-    pub fn finish(mut self) -> Result<Vec<f32>, Error> {
+    /// The speech has ended: samples the remaining windows and returns their frames (the last window's
+    /// tail included), so that all frames handed out last exactly as long as the speech.
+    pub fn finish(mut self) -> Result<Vec<Vec<f32>>, Error> {
         let speech = self.generator.encode_speech(&self.samples)?;
         let config = self.generator.config();
         let plan = crate::WindowPlan::new(speech.frames, config.network.frames, config.network.seed_frames)?;
-        let mut out = vec![];
+        let mut windows = vec![];
         while self.session.window_index() < plan.windows {
-            out.extend(self.next_window(&speech)?);
+            windows.push(self.next_window(&speech)?);
         }
-        out.extend(self.session.finish());
-        out.truncate(speech.frames.saturating_sub(self.emitted) * DIMS);
-        Ok(out)
+        let tail = self.session.finish();
+        match windows.last_mut() {
+            Some(last) => last.extend(tail),
+            None => windows.push(tail),
+        }
+        let mut allowed = speech.frames.saturating_sub(self.emitted) * DIMS;
+        for frames in &mut windows {
+            frames.truncate(allowed.min(frames.len()));
+            allowed -= frames.len();
+        }
+        windows.retain(|frames| !frames.is_empty());
+        Ok(windows)
     }
 
     fn next_window(&mut self, speech: &Speech) -> Result<Vec<f32>, Error> {

@@ -16,7 +16,7 @@ use crate::request::{read_form, Form, Format};
 use crate::{assets, motion_json, ApiError};
 use axum::extract::multipart::MultipartRejection;
 use axum::extract::{DefaultBodyLimit, Multipart, State};
-use axum::http::{header, StatusCode};
+use axum::http::{header, HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
@@ -101,8 +101,10 @@ async fn health(State(app): State<Arc<Service>>) -> Json<serde_json::Value> {
 
 async fn generate(
     State(app): State<Arc<Service>>,
+    headers: HeaderMap,
     multipart: Result<Multipart, MultipartRejection>,
 ) -> Result<Response, ApiError> {
+    check_length(&headers, app.limits.max_body_bytes)?;
     let multipart = multipart
         .map_err(|e| ApiError::new(e.status(), format!("expected a multipart form: {}", e.body_text())))?;
     let started = Instant::now();
@@ -117,6 +119,21 @@ async fn generate(
             StatusCode::GATEWAY_TIMEOUT,
             "the generation ran past this server's time limit",
         )),
+    }
+}
+
+/// Refuses a body announced larger than the limit before reading any of it (a body without a length is
+/// cut at the limit while the form is read).
+fn check_length(headers: &HeaderMap, max_bytes: usize) -> Result<(), ApiError> {
+    let announced = headers.get(header::CONTENT_LENGTH).and_then(|v| v.to_str().ok()?.parse::<u64>().ok());
+    match announced {
+        Some(bytes) if bytes > max_bytes as u64 => Err(ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            format!(
+                "the request body of {bytes} bytes is larger than this server's limit of {max_bytes} bytes"
+            ),
+        )),
+        _ => Ok(()),
     }
 }
 

@@ -231,20 +231,20 @@ fn generate_windows(
         (window, first_frame) = (window + 1, first_frame + bvh.frames());
         events.send(event).map_err(|_| "the client is gone".to_string())
     };
+    let mut deliver = |windows: Result<Vec<Vec<f32>>, generate::Error>, audio_s: f64, started: Instant| {
+        let windows = windows.map_err(|e| ApiError::from_generate(e).message)?;
+        windows.into_iter().try_for_each(|frames| send(frames, audio_s, started))
+    };
     let result = loop {
         let Some(message) = input.blocking_recv() else { return };
         let Ok(_worker) = handle.block_on(app.queue.worker()) else { return };
         let started = *first_audio.get_or_insert_with(Instant::now);
-        let outcome = match message {
-            Input::Samples(samples) => stream.push(&samples).map_err(|e| ApiError::from_generate(e).message),
-            Input::End => {
-                break stream.finish().map_err(|e| ApiError::from_generate(e).message).and_then(|last| {
-                    let audio_s = last.len() as f64;
-                    send(last, audio_s, started)
-                })
-            }
+        let audio_s = stream.duration_s();
+        let windows = match message {
+            Input::Samples(samples) => stream.push(&samples),
+            Input::End => break deliver(stream.finish(), audio_s, started),
         };
-        if let Err(e) = outcome.and_then(|frames| send(frames, stream.duration_s(), started)) {
+        if let Err(e) = deliver(windows, audio_s, started) {
             break Err(e);
         }
     };

@@ -131,11 +131,6 @@ async fn bad_requests_get_the_right_status_and_a_message() {
             "not a WAV or FLAC",
         ),
         (form(6.0, &[]), StatusCode::PAYLOAD_TOO_LARGE, "limit of 5.0 s"),
-        (
-            Form::new().part("audio", Part::bytes(vec![0u8; 2 << 20])),
-            StatusCode::PAYLOAD_TOO_LARGE,
-            "reading the form",
-        ),
         (form(0.02, &[]), StatusCode::BAD_REQUEST, "too short"),
     ];
     for (form, status, needle) in cases {
@@ -156,5 +151,25 @@ async fn bad_requests_get_the_right_status_and_a_message() {
         server.client.post(server.url("/v1/generate")).json(&serde_json::json!({"audio": 1})).send();
     let (status, message) = error(not_a_form.await.unwrap()).await;
     assert!(status.is_client_error() && message.contains("multipart"), "{status} {message}");
+    let (status, body) = oversized(server.addr, 2 << 20).await;
+    assert_eq!(status, 413, "{body}");
+    assert!(body.contains("larger than this server's limit of 1048576 bytes"), "{body}");
     assert_eq!(server.health().await["ok"], true, "the server still answers");
+}
+
+/// Announces a multipart body of `bytes` bytes and waits for the answer before sending it (`Expect:
+/// 100-continue`), as a careful client does: a server that refuses early answers without reading it.
+async fn oversized(addr: SocketAddr, bytes: usize) -> (u16, String) {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let mut socket = tokio::net::TcpStream::connect(addr).await.unwrap();
+    let head = format!(
+        "POST /v1/generate HTTP/1.1\r\nHost: {addr}\r\nContent-Type: multipart/form-data; boundary=x\r\n\
+         Content-Length: {bytes}\r\nExpect: 100-continue\r\nConnection: close\r\n\r\n"
+    );
+    socket.write_all(head.as_bytes()).await.unwrap();
+    let mut answer = String::new();
+    let read = socket.read_to_string(&mut answer);
+    tokio::time::timeout(std::time::Duration::from_secs(10), read).await.expect("an answer").unwrap();
+    let status = answer.split(' ').nth(1).unwrap().parse().unwrap();
+    (status, answer)
 }

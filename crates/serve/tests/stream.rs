@@ -161,3 +161,26 @@ async fn bad_openings_are_errors() {
     let event = next_json(&mut socket).await;
     assert!(event["error"].as_str().unwrap().contains("7 bytes"), "{event}");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn one_long_chunk_still_comes_back_window_by_window() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(ckpt) = common::checkpoint(dir.path()) else { return };
+    let addr = common::start(common::service(&ckpt, 2, Limits::default()).router()).await;
+    let mut socket = connect(addr, json!({ "format": "f32le", "sample_rate": 16000, "steps": 2 })).await;
+    assert_eq!(next_json(&mut socket).await["type"], "ready");
+    let speech: Vec<u8> = common::speech_samples(9.0).iter().flat_map(|s| s.to_le_bytes()).collect();
+    socket.send(Message::binary(speech)).await.unwrap();
+    socket.send(Message::text(r#"{"end": true}"#)).await.unwrap();
+    let mut sizes = vec![];
+    loop {
+        let event = next_json(&mut socket).await;
+        if event["type"] != "frames" {
+            assert_eq!(event["type"], "end", "{event}");
+            break;
+        }
+        sizes.push(event["frames"].as_array().unwrap().len());
+    }
+    // 180 frames: the first window's 72 (its seed leads in), 80 for the next, the rest with the tail.
+    assert_eq!(sizes, [72, 80, 28]);
+}
