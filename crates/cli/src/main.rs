@@ -48,6 +48,8 @@ enum Command {
     Eval(cmd::eval::Args),
     /// Write the synthetic speech-and-gesture corpus (ZeroEGGS layout, six emotions, no downloads).
     Corpus(cmd::corpus::Args),
+    /// The whole system on a built-in synthetic corpus: prepare, train, generate, evaluate (no downloads).
+    Demo(cmd::demo::DemoArgs),
     /// Train a model on a prepared dataset (resumable; the run folder is a checkpoint).
     Train(cmd::train::TrainArgs),
     /// The browser viewer on a motion (and its speech, and a reference beside it).
@@ -72,6 +74,7 @@ fn main() -> ExitCode {
         Command::Prepare(a) => cmd::prepare::run(a),
         Command::Corpus(a) => cmd::corpus::run(a),
         Command::Train(a) => cmd::train::run(a),
+        Command::Demo(a) => cmd::demo::run(a),
         Command::View(a) => cmd::serve::view(a),
         Command::Serve(a) => cmd::serve::serve(a),
     };

@@ -39,6 +39,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
+/// Random stream of the voice draws (the takes' own streams are below 2⁴⁰).
+const VOICE_STREAM: u64 = 1 << 50;
+
 /// What to generate. Every output is a function of these values (and the crate version).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CorpusConfig {
@@ -48,13 +51,23 @@ pub struct CorpusConfig {
     pub takes_per_emotion: usize,
     /// Length of every take, seconds (default 20, at least 5).
     pub take_seconds: f64,
+    /// Speak each take in the prosody of an emotion drawn from the seed, independent of its gesture
+    /// emotion (default false: the voice matches). With independent voices the emotion label is the
+    /// only cue to the gesture style, so a model trained on them must follow the label it is given.
+    pub independent_voices: bool,
     /// Dimension of the word vectors (default [`vectors::DEFAULT_DIM`] = 16).
     pub vector_dim: usize,
 }
 
 impl Default for CorpusConfig {
     fn default() -> Self {
-        Self { seed: 0, takes_per_emotion: 8, take_seconds: 20.0, vector_dim: vectors::DEFAULT_DIM }
+        Self {
+            seed: 0,
+            takes_per_emotion: 8,
+            take_seconds: 20.0,
+            vector_dim: vectors::DEFAULT_DIM,
+            independent_voices: false,
+        }
     }
 }
 
@@ -74,6 +87,15 @@ impl CorpusConfig {
             return bad(format!("vector dimension must be 1..=1024, not {}", self.vector_dim));
         }
         Ok(())
+    }
+
+    /// The emotion whose prosody take `name` is spoken in.
+    fn voice(&self, name: &TakeName) -> Emotion {
+        let gesture = Emotion::from_name(name.style).expect("take names use the emotions' names");
+        if !self.independent_voices {
+            return gesture;
+        }
+        Emotion::ALL[rng::Rng::new(self.seed, VOICE_STREAM + name.number as u64).index(Emotion::ALL.len())]
     }
 
     /// The names of every take, in file order.
@@ -131,6 +153,8 @@ pub struct Summary {
 struct TakeRecord {
     name: String,
     emotion: &'static str,
+    /// The emotion whose prosody the speech has.
+    voice: &'static str,
     validation: bool,
     duration_s: f64,
     words: Vec<Word>,
@@ -213,12 +237,14 @@ pub fn write(
 fn write_take(out_dir: &Path, name: &TakeName, config: &CorpusConfig) -> Result<TakeRecord, Error> {
     let stem = name.stem();
     let emotion = Emotion::from_name(name.style).expect("take names use the emotions' names");
-    let take = generate(emotion, config.seed, name.index as u64, config.take_seconds)
+    let voice = config.voice(name);
+    let take = take::generate_voiced(emotion, voice, config.seed, name.index as u64, config.take_seconds)
         .map_err(|source| Error::Motion { name: stem.clone(), source })?;
     take.write_files(out_dir, &stem)?;
     Ok(TakeRecord {
         name: stem,
         emotion: emotion.name(),
+        voice: voice.name(),
         validation: name.validation,
         duration_s: take.duration_s,
         words: take.words,

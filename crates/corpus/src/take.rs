@@ -61,8 +61,20 @@ impl Take {
 /// index), so the same arguments always give the same take. A corpus written by [`crate::write`] uses
 /// indices `0..takes_per_emotion`; any other index gives unseen (held-out) speech and motion.
 pub fn generate(emotion: Emotion, seed: u64, index: u64, duration_s: f64) -> Result<Take, BvhError> {
+    generate_voiced(emotion, emotion, seed, index, duration_s)
+}
+
+/// Like [`generate`], with the speech in the prosody of `voice` and the gesture in the style of
+/// `emotion`.
+pub fn generate_voiced(
+    emotion: Emotion,
+    voice: Emotion,
+    seed: u64,
+    index: u64,
+    duration_s: f64,
+) -> Result<Take, BvhError> {
     let stream = ((emotion as u64) << 32 | index) * 3;
-    let prosody = emotion.prosody();
+    let prosody = voice.prosody();
     let utterance = prosody::plan(duration_s, &prosody, &mut Rng::new(seed, stream));
     let samples = speech::synthesize(&utterance, &prosody, &mut Rng::new(seed, stream + 1));
     let cues = cues(&utterance);

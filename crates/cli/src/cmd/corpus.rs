@@ -35,6 +35,10 @@ pub struct Args {
     /// Dimension of the word vectors in vectors.vec.
     #[arg(long, default_value_t = corpus::CorpusConfig::default().vector_dim)]
     vector_dim: usize,
+    /// Speak each take in the prosody of a random emotion, independent of its gesture emotion, so that
+    /// the label is the only cue to the gesture style (what `demo` trains on).
+    #[arg(long)]
+    independent_voices: bool,
     /// Print a JSON summary on stdout.
     #[arg(long)]
     json: bool,
@@ -46,6 +50,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         takes_per_emotion: args.takes_per_emotion,
         take_seconds: args.seconds,
         vector_dim: args.vector_dim,
+        independent_voices: args.independent_voices,
     };
     let bar = ProgressBar::new(0);
     bar.set_style(

@@ -2,6 +2,7 @@
 pub mod audio;
 pub mod bvh;
 pub mod corpus;
+pub mod demo;
 pub mod eval;
 pub mod features;
 pub mod generate;

@@ -73,8 +73,11 @@ pub fn train_dataset(
 ) -> anyhow::Result<train::Summary> {
     let dataset =
         Dataset::open(&args.data).with_context(|| format!("opening the dataset {}", args.data.display()))?;
+    let run_config = args.output.join("train.toml");
     let mut config = match &args.config {
         Some(path) => TrainConfig::read(path)?,
+        // A resumed run continues with the settings it was started with.
+        None if args.resume && run_config.is_file() => TrainConfig::read(&run_config)?,
         None => TrainConfig::default(),
     };
     if let Some(steps) = args.steps {
