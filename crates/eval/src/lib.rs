@@ -13,13 +13,17 @@
 //! * [`take`]: joint positions from BVH (forward kinematics) and onsets from speech.
 //! * [`report`]: everything over two folders, as JSON and a self-contained HTML page.
 
+pub mod autoencoder;
 pub mod beat;
+mod checkpoint;
+pub mod classifier;
 pub mod diversity;
 pub mod emotion;
 mod error;
 pub mod extractor;
 pub mod frechet;
 pub mod histogram;
+pub mod nn;
 pub mod positions;
 pub mod report;
 pub mod smoothness;
