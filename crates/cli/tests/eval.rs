@@ -50,6 +50,26 @@ fn eval_needs_both_folders() {
 }
 
 #[test]
+fn bad_extractor_checkpoint_names_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("broken.safetensors");
+    std::fs::write(&bad, b"not a checkpoint").unwrap();
+    let out = ohgesture()
+        .args(["eval", "--reference", ".", "--generated", ".", "--extractor"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("broken.safetensors") && err.contains("safetensors"), "{err}");
+    let bad_kind = ohgesture()
+        .args(["eval", "train-extractor", "--reference", ".", "-o", "x.safetensors", "--kind", "nope"])
+        .output()
+        .unwrap();
+    assert!(!bad_kind.status.success());
+}
+
+#[test]
 fn report_on_real_take() {
     let (Some(bvh_path), Some(wav)) = (
         fileio::fixture("zeggs/067_Speech_2_x_1_0_30fps_unifiedgesture.bvh"),
@@ -77,18 +97,39 @@ fn report_on_real_take() {
     bvh.write(generated.join(format!("{name}.bvh"))).unwrap();
     std::fs::write(generated.join("unmatched.bvh"), "not read").unwrap();
 
-    let extractor = dir.path().join("extractor.json");
-    let trained = ohgesture()
-        .args(["eval", "train-extractor", "--latent", "16", "--reference"])
-        .arg(&reference)
-        .arg("-o")
-        .arg(&extractor)
-        .arg("--json")
-        .output()
-        .unwrap();
-    assert!(trained.status.success(), "{}", String::from_utf8_lossy(&trained.stderr));
-    let summary: serde_json::Value = serde_json::from_slice(&trained.stdout).unwrap();
+    let train = |kind: &str, path: &Path| {
+        let out = ohgesture()
+            .args([
+                "eval",
+                "train-extractor",
+                "--latent",
+                "16",
+                "--epochs",
+                "8",
+                "--seed",
+                "3",
+                "--kind",
+                kind,
+            ])
+            .arg("--reference")
+            .arg(&reference)
+            .arg("-o")
+            .arg(path)
+            .arg("--json")
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let pca = train("pca", &dir.path().join("pca.safetensors"));
+    assert_eq!((pca["kind"].as_str(), pca["epochs"].as_u64()), (Some("pca"), Some(0)));
+    assert_eq!(pca["explained_variance"].as_array().unwrap().len(), 16);
+    let extractor = dir.path().join("extractor.safetensors");
+    let summary = train("autoencoder", &extractor);
+    assert_eq!(summary["kind"], "autoencoder");
     assert_eq!(summary["latent"], 16);
+    assert_eq!(summary["epochs"], 8);
+    assert!(summary["final_loss"].as_f64().unwrap() < 1.0, "{summary}");
     assert_eq!(summary["fps"].as_f64().unwrap().round(), 30.0);
 
     let out = ohgesture()

@@ -1,6 +1,7 @@
-//! Fréchet distance at the 1141-d feature size (two symmetric eigendecompositions of 1141 × 1141).
+//! Fréchet distance at 32 (the autoencoder latent), 256 and 1141 (the motion features) dimensions, each
+//! from 3000 samples a side (two symmetric eigendecompositions of dims × dims per call).
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use eval::frechet::{frechet_distance, Gaussian};
 
 fn samples(rows: usize, dims: usize, seed: u64) -> Vec<f64> {
@@ -14,12 +15,16 @@ fn samples(rows: usize, dims: usize, seed: u64) -> Vec<f64> {
 }
 
 fn bench(c: &mut Criterion) {
-    let (rows, dims) = (2000, 1141);
-    let a = Gaussian::fit(&samples(rows, dims, 1), rows, dims).unwrap();
-    let b = Gaussian::fit(&samples(rows, dims, 2), rows, dims).unwrap();
+    let rows = 3000;
     let mut group = c.benchmark_group("frechet");
     group.sample_size(10);
-    group.bench_function("distance_1141d", |bench| bench.iter(|| frechet_distance(&a, &b).unwrap()));
+    for dims in [32, 256, 1141] {
+        let a = Gaussian::fit(&samples(rows, dims, 1), rows, dims).unwrap();
+        let b = Gaussian::fit(&samples(rows, dims, 2), rows, dims).unwrap();
+        group.bench_with_input(BenchmarkId::new("distance", dims), &dims, |bench, _| {
+            bench.iter(|| frechet_distance(&a, &b).unwrap())
+        });
+    }
     group.finish();
 }
 

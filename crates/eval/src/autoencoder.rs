@@ -124,10 +124,19 @@ impl Autoencoder {
         on_epoch: &mut dyn FnMut(usize, f64),
     ) -> Result<Vec<f64>> {
         let (dims, frames) = self.input_shape();
-        if windows.is_empty() || opts.batch == 0 || windows.iter().any(|w| w.len() != dims * frames) {
+        let lr_ok = opts.lr.is_finite() && opts.lr > 0.0 && (0.0..1.0).contains(&opts.beta1);
+        if windows.is_empty() || opts.batch == 0 || !lr_ok || windows.iter().any(|w| w.len() != dims * frames)
+        {
             return Err(Error::input(
                 "autoencoder training",
-                format!("needs at least one window of {dims} × {frames} values and a positive batch size"),
+                format!(
+                    "needs windows of {dims} × {frames} values, a positive batch size and learning rate, \
+                     beta1 in [0, 1); got {} windows, batch {}, lr {}, beta1 {}",
+                    windows.len(),
+                    opts.batch,
+                    opts.lr,
+                    opts.beta1
+                ),
             ));
         }
         let mut adam = Adam::new(self.net.params.len(), opts.lr, opts.beta1, 0.999);
@@ -145,6 +154,12 @@ impl Autoencoder {
                 total += loss * batch.len() as f64;
             }
             let mean = total / windows.len() as f64;
+            if !mean.is_finite() {
+                return Err(Error::Numeric(format!(
+                    "autoencoder training diverged in epoch {} (loss {mean}); lower the learning rate",
+                    epoch + 1
+                )));
+            }
             tracing::debug!("autoencoder epoch {}: loss {mean:.5}", epoch + 1);
             on_epoch(epoch, mean);
             losses.push(mean);
@@ -202,5 +217,10 @@ mod tests {
         let mut again = Autoencoder::genea(2, 16, 4, 1).unwrap();
         assert_eq!(again.train(&windows, &opts, &mut |_, _| {}).unwrap(), losses);
         assert_eq!(again, ae);
+        let bad = TrainOptions { lr: f32::NAN, ..opts };
+        assert!(again.train(&windows, &bad, &mut |_, _| {}).is_err());
+        let diverging = TrainOptions { lr: 1e30, epochs: 3, ..opts };
+        let err = again.train(&windows, &diverging, &mut |_, _| {});
+        assert!(err.is_err_and(|e| e.to_string().contains("diverged")));
     }
 }

@@ -60,8 +60,13 @@ impl EmotionClassifier {
         seed: u64,
     ) -> Result<Self> {
         let mut counts = vec![0usize; labels.len()];
-        targets.iter().for_each(|&t| counts[t] += 1);
-        if dims == 0 || features.len() != targets.len() * dims || counts.iter().any(|&c| c == 0) {
+        for &t in targets {
+            if let Some(c) = counts.get_mut(t) {
+                *c += 1;
+            }
+        }
+        let in_range = targets.iter().all(|&t| t < labels.len());
+        if dims == 0 || !in_range || features.len() != targets.len() * dims || counts.contains(&0) {
             return Err(Error::input(
                 "emotion classifier",
                 format!("needs windows of every label {labels:?} (counts {counts:?}) with {dims} features"),

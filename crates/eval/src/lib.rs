@@ -9,7 +9,9 @@
 //! * [`smoothness`]: average jerk and acceleration (§1.5).
 //! * [`histogram`]: speed histograms and the Hellinger distance (§1.5).
 //! * [`emotion`]: emotion labels from file names and per-emotion MSE (§1.6).
-//! * [`extractor`]: a PCA feature extractor (latent FGD) and a Gaussian naive-Bayes emotion classifier.
+//! * [`extractor`]: feature extractors for latent FGD: the GENEA convolutional [`autoencoder`] (trained
+//!   with the hand-written [`nn`] toolkit) or PCA, with an emotion [`classifier`] (softmax MLP or naive
+//!   Bayes), saved as safetensors checkpoints.
 //! * [`take`]: joint positions from BVH (forward kinematics) and onsets from speech.
 //! * [`report`]: everything over two folders, as JSON and a self-contained HTML page.
 

@@ -2,8 +2,9 @@
 //! is ~0 and clearly larger against a time-shifted copy or a copy with one joint frozen; beat consistency
 //! of the take with its own speech beats the score against other speech.
 
+use eval::autoencoder::{channel_major, Autoencoder, TrainOptions};
 use eval::beat::{beat_consistency, BeatParams, ZEGGS_UPPER_BODY};
-use eval::extractor::Extractor;
+use eval::extractor::{Embedding, Extractor, ExtractorConfig, ExtractorKind};
 use eval::frechet::frechet_distance_of_samples;
 use eval::positions::Positions;
 use eval::take::{onset_times_s, read_speech, Take};
@@ -26,10 +27,9 @@ fn rolled(p: &Positions, shift: usize) -> Positions {
     Positions::new(p.frames, p.joints, p.fps, xyz).unwrap()
 }
 
-#[test]
-fn fgd_detects_time_shift_and_frozen_joint() {
-    let Some(path) = fileio::fixture(BVH) else { return };
-    let mut bvh = motion::Bvh::read(&path, motion::ReadOptions::default()).unwrap();
+/// The reference take's upper body and the same take with the right elbow frozen.
+fn reference_and_frozen(path: &std::path::Path) -> (Positions, Positions) {
+    let mut bvh = motion::Bvh::read(path, motion::ReadOptions::default()).unwrap();
     let reference = Take::from_bvh(&bvh).unwrap().select(&ZEGGS_UPPER_BODY).unwrap();
 
     // Freeze the right elbow: its rotation channels keep their frame-0 values.
@@ -43,7 +43,19 @@ fn fgd_detects_time_shift_and_frozen_joint() {
         }
     }
     let frozen_take = Take::from_bvh(&bvh).unwrap().select(&ZEGGS_UPPER_BODY).unwrap();
+    (reference, frozen_take)
+}
 
+fn latent_fgd(ex: &Extractor, a: &Positions, b: &Positions) -> f64 {
+    let k = ex.latent();
+    let (za, zb) = (ex.encode(a).unwrap(), ex.encode(b).unwrap());
+    frechet_distance_of_samples(&za, za.len() / k, &zb, zb.len() / k, k).unwrap().distance
+}
+
+#[test]
+fn fgd_detects_time_shift_and_frozen_joint() {
+    let Some(path) = fileio::fixture(BVH) else { return };
+    let (reference, frozen_take) = reference_and_frozen(&path);
     let norm = Normaliser::fit(&[&reference]).unwrap();
     let same = fgd(&norm, &reference, &reference);
     let shifted = fgd(&norm, &reference, &rolled(&reference, 5));
@@ -56,14 +68,50 @@ fn fgd_detects_time_shift_and_frozen_joint() {
     // The same in the latent space of an extractor fitted to the reference take.
     let names = ZEGGS_UPPER_BODY.iter().map(|s| s.to_string()).collect();
     let ex = Extractor::train(&[&reference], &[None], names, SPEC, 32).unwrap();
-    let latent = |b: &Positions| {
-        let (za, zb) = (ex.encode(&reference).unwrap(), ex.encode(b).unwrap());
-        frechet_distance_of_samples(&za, za.len() / 32, &zb, zb.len() / 32, 32).unwrap().distance
-    };
-    let (l_same, l_frozen) = (latent(&reference), latent(&frozen_take));
+    let (l_same, l_frozen) =
+        (latent_fgd(&ex, &reference, &reference), latent_fgd(&ex, &reference, &frozen_take));
     println!("latent FGD: self {l_same:.3e}, right elbow frozen {l_frozen:.3}");
     assert!(l_same.abs() < 1e-9 && l_frozen > 1.0, "latent FGD self {l_same}, frozen {l_frozen}");
 }
+
+/// The GENEA autoencoder trained on the first 30 s of the take: training lowers the reconstruction loss
+/// clearly, and its latent FGD is ~0 against the take itself and clearly larger against the time-shifted
+/// and the frozen-elbow copies.
+#[test]
+fn autoencoder_learns_real_motion_and_its_fgd_separates_copies() {
+    let Some(path) = fileio::fixture(BVH) else { return };
+    let (reference, frozen) = reference_and_frozen(&path);
+    let (reference, frozen) = (reference.slice_frames(0, 900).unwrap(), frozen.slice_frames(0, 900).unwrap());
+    let names: Vec<String> = ZEGGS_UPPER_BODY.iter().map(|s| s.to_string()).collect();
+    let config = ExtractorConfig {
+        kind: ExtractorKind::Autoencoder,
+        window: WindowSpec::GENEA_30,
+        latent: 32,
+        training: TrainOptions { epochs: EPOCHS, batch: 16, lr: 5e-4, seed: 7, ..TrainOptions::default() },
+        ..ExtractorConfig::default()
+    };
+    let ex = Extractor::train_with(&[&reference], &[None], names.clone(), &config, &mut |_, _| {}).unwrap();
+
+    // Reconstruction loss of the untrained (same seed) and the trained network on the training windows.
+    let width = names.len() * 3;
+    let windows = channel_major(&ex.normaliser.windows(&reference, ex.window).unwrap(), 30, width);
+    let untrained = Autoencoder::genea(width, 30, 32, 7).unwrap().reconstruction_loss(&windows);
+    let Embedding::Autoencoder(ae) = &ex.embedding else { panic!("autoencoder expected") };
+    let trained = ae.reconstruction_loss(&windows);
+    println!("reconstruction MSE (z-units²): untrained {untrained:.4}, after {EPOCHS} epochs {trained:.4}");
+    assert!(trained < 0.5 * untrained, "untrained {untrained}, trained {trained}");
+
+    let same = latent_fgd(&ex, &reference, &reference);
+    let shifted = latent_fgd(&ex, &reference, &rolled(&reference, 5));
+    let frozen = latent_fgd(&ex, &reference, &frozen);
+    println!("autoencoder latent FGD: self {same:.3e}, shifted by 5 frames {shifted:.4}, right elbow frozen {frozen:.4}");
+    assert!(same.abs() < 1e-6, "FGD(ref, ref) = {same}");
+    assert!(shifted > 0.1, "shifted {shifted}");
+    assert!(frozen > shifted, "frozen {frozen}, shifted {shifted}");
+}
+
+/// Autoencoder epochs in the test (seconds in the dev profile).
+const EPOCHS: usize = 60;
 
 #[test]
 fn beat_consistency_prefers_the_takes_own_speech() {

@@ -2,9 +2,13 @@
 //! Fréchet distance of two feature sets.
 
 use anyhow::{bail, Context};
-use clap::{Args as ClapArgs, Subcommand};
+use clap::{Args as ClapArgs, Subcommand, ValueEnum};
+use eval::autoencoder::TrainOptions;
+use eval::classifier::ClassifierKind;
+use eval::extractor::{Embedding, Extractor, ExtractorConfig, ExtractorKind};
 use eval::report::{evaluate_dirs, write_report, ReportConfig};
 use eval::windows::WindowSpec;
+use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 
 /// Evaluate generated motion against reference motion (pairs BVH files by name).
@@ -55,37 +59,69 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Fit the FGD feature extractor (and emotion classifier) to reference takes; writes a JSON checkpoint.
+    /// Fit the FGD feature extractor (and emotion classifier) to reference takes; writes a safetensors
+    /// checkpoint (weights, window, stride, fps, joint names, normalisation, classifier).
     ///
-    /// Example: ohgesture eval train-extractor --reference data/train -o extractor.json --latent 32
-    TrainExtractor {
-        /// Folder of reference `.bvh` takes (emotion from names like `001_Neutral_0_x_1_0.bvh`).
-        #[arg(long)]
-        reference: PathBuf,
-        /// Checkpoint to write (JSON: joints, fps, window, normalisation, components, classifier).
-        #[arg(short, long)]
-        output: PathBuf,
-        /// Latent size.
-        #[arg(long, default_value_t = 32)]
-        latent: usize,
-        /// Window length in frames.
-        #[arg(long, default_value_t = WindowSpec::GENEA_30.frames)]
-        window: usize,
-        /// Window stride in frames.
-        #[arg(long, default_value_t = WindowSpec::GENEA_30.stride)]
-        stride: usize,
-        /// Print a JSON summary on stdout.
-        #[arg(long)]
-        json: bool,
-    },
+    /// Example: ohgesture eval train-extractor --reference data/train -o extractor.safetensors --epochs 50
+    TrainExtractor(TrainExtractorArgs),
+}
+
+#[derive(ClapArgs)]
+struct TrainExtractorArgs {
+    /// Folder of reference `.bvh` takes (emotion from names like `001_Neutral_0_x_1_0.bvh`).
+    #[arg(long)]
+    reference: PathBuf,
+    /// Checkpoint to write (safetensors).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Extractor: the GENEA convolutional autoencoder, or PCA (no training).
+    #[arg(long, value_enum, default_value_t = Kind::Autoencoder)]
+    kind: Kind,
+    /// Emotion classifier trained on the latent features.
+    #[arg(long, value_enum, default_value_t = ClassifierChoice::Softmax)]
+    classifier: ClassifierChoice,
+    /// Latent size.
+    #[arg(long, default_value_t = 32)]
+    latent: usize,
+    /// Window length in frames (the autoencoder needs at least 12).
+    #[arg(long, default_value_t = WindowSpec::GENEA_30.frames)]
+    window: usize,
+    /// Window stride in frames.
+    #[arg(long, default_value_t = WindowSpec::GENEA_30.stride)]
+    stride: usize,
+    /// Autoencoder training epochs.
+    #[arg(long, default_value_t = TrainOptions::default().epochs)]
+    epochs: usize,
+    /// Autoencoder batch size.
+    #[arg(long, default_value_t = TrainOptions::default().batch)]
+    batch: usize,
+    /// Adam learning rate.
+    #[arg(long, default_value_t = TrainOptions::default().lr)]
+    lr: f32,
+    /// Seed of the initialisation, batch order and classifier.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Print a JSON summary on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Kind {
+    Autoencoder,
+    Pca,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ClassifierChoice {
+    Softmax,
+    NaiveBayes,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.command {
         Some(Command::Frechet { a, b, json }) => frechet(&a, &b, json),
-        Some(Command::TrainExtractor { reference, output, latent, window, stride, json }) => {
-            train_extractor(&reference, &output, latent, window_spec(window, stride)?, json)
-        }
+        Some(Command::TrainExtractor(a)) => train_extractor(&a),
         None => report(args),
     }
 }
@@ -97,27 +133,63 @@ fn window_spec(frames: usize, stride: usize) -> anyhow::Result<WindowSpec> {
     Ok(WindowSpec { frames, stride })
 }
 
-fn train_extractor(
-    reference: &Path,
-    output: &Path,
-    latent: usize,
-    window: WindowSpec,
-    json: bool,
-) -> anyhow::Result<()> {
-    let ex = eval::extractor::Extractor::train_from_dir(reference, window, latent)
-        .with_context(|| format!("fitting the extractor to {}", reference.display()))?;
-    ex.save(output).with_context(|| format!("writing {}", output.display()))?;
+fn train_extractor(a: &TrainExtractorArgs) -> anyhow::Result<()> {
+    let config = ExtractorConfig {
+        kind: match a.kind {
+            Kind::Autoencoder => ExtractorKind::Autoencoder,
+            Kind::Pca => ExtractorKind::Pca,
+        },
+        window: window_spec(a.window, a.stride)?,
+        latent: a.latent,
+        classifier: match a.classifier {
+            ClassifierChoice::Softmax => ClassifierKind::Softmax,
+            ClassifierChoice::NaiveBayes => ClassifierKind::NaiveBayes,
+        },
+        training: TrainOptions {
+            epochs: a.epochs,
+            batch: a.batch,
+            lr: a.lr,
+            seed: a.seed,
+            ..TrainOptions::default()
+        },
+    };
+    let bar = match config.kind {
+        ExtractorKind::Autoencoder => ProgressBar::new(a.epochs as u64).with_style(
+            ProgressStyle::with_template("autoencoder {bar:30} {pos}/{len} epochs {elapsed} loss {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ),
+        ExtractorKind::Pca => ProgressBar::hidden(),
+    };
+    let mut on_epoch = |_epoch: usize, loss: f64| {
+        bar.set_message(format!("{loss:.4}"));
+        bar.inc(1);
+    };
+    let ex = Extractor::train_from_dir_with(&a.reference, &config, &mut on_epoch)
+        .with_context(|| format!("fitting the extractor to {}", a.reference.display()))?;
+    bar.finish_and_clear();
+    ex.save(&a.output).with_context(|| format!("writing {}", a.output.display()))?;
     let labels = ex.classifier.as_ref().map(|c| c.labels.clone()).unwrap_or_default();
-    if json {
+    let kind = match ex.kind() {
+        ExtractorKind::Autoencoder => "autoencoder",
+        ExtractorKind::Pca => "pca",
+    };
+    if a.json {
+        let explained_variance = match &ex.embedding {
+            Embedding::Pca(p) => Some(&p.explained_variance),
+            Embedding::Autoencoder(_) => None,
+        };
         let out = serde_json::json!({
-            "output": output, "latent": ex.latent(), "fps": ex.fps, "window": ex.window,
-            "explained_variance": ex.explained_variance, "classifier_labels": labels,
+            "output": a.output, "kind": kind, "latent": ex.latent(), "fps": ex.fps, "window": ex.window,
+            "epochs": ex.training_loss.len(), "final_loss": ex.training_loss.last(),
+            "explained_variance": explained_variance, "classifier_labels": labels,
+            "classifier": ex.classifier.as_ref().map(|c| c.kind().name()),
         });
         println!("{out}");
     } else {
+        let loss = ex.training_loss.last().map(|l| format!(", final loss {l:.4}")).unwrap_or_default();
         println!(
-            "wrote {} ({}-d latent, {} fps, classifier labels {:?})",
-            output.display(),
+            "wrote {} ({kind}, {}-d latent, {} fps{loss}, classifier labels {:?})",
+            a.output.display(),
             ex.latent(),
             ex.fps,
             labels
@@ -170,9 +242,7 @@ fn report(args: Args) -> anyhow::Result<()> {
         ..ReportConfig::default()
     };
     let extractor = match &args.extractor {
-        Some(p) => {
-            Some(eval::extractor::Extractor::load(p).with_context(|| format!("loading {}", p.display()))?)
-        }
+        Some(p) => Some(Extractor::load(p).with_context(|| format!("loading {}", p.display()))?),
         None => None,
     };
     let report = evaluate_dirs(&reference, &generated, &config, extractor.as_ref())

@@ -16,18 +16,21 @@ fn random(n: usize, rng: &mut Rng, away_from_zero: bool) -> Vec<f32> {
         .collect()
 }
 
-/// Loss of `net` on `x` for a loss function of the output.
-fn loss_of(net: &Net, x: &[f32], loss: &dyn Fn(&[f32]) -> (f64, Vec<f32>)) -> f64 {
+/// A loss of the network output: its value and its gradient at the output.
+type Loss<'a> = &'a dyn Fn(&[f32]) -> (f64, Vec<f32>);
+
+/// Loss of `net` on `x`.
+fn loss_of(net: &Net, x: &[f32], loss: Loss) -> f64 {
     loss(&net.forward_range(x, 0..net.layers().len())).0
 }
 
 /// Compares analytic parameter and input gradients with central differences (step `h`).
-fn check(mut net: Net, x: Vec<f32>, loss: &dyn Fn(&[f32]) -> (f64, Vec<f32>), h: f32, tol: f64) {
+fn check(mut net: Net, x: Vec<f32>, loss: Loss, h: f32, tol: f64) {
     let acts = net.forward_all(&x);
     let mut grad = vec![0.0; net.params.len()];
     let dx = net.backward(&acts, loss(acts.last().unwrap()).1, &mut grad);
     let numeric = |f: &mut dyn FnMut(f32) -> f64| (f(h) - f(-h)) / (2.0 * f64::from(h));
-    for i in 0..net.params.len() {
+    for (i, &a) in grad.iter().enumerate() {
         let p0 = net.params[i];
         let n = numeric(&mut |d| {
             net.params[i] = p0 + d;
@@ -35,7 +38,7 @@ fn check(mut net: Net, x: Vec<f32>, loss: &dyn Fn(&[f32]) -> (f64, Vec<f32>), h:
             net.params[i] = p0;
             l
         });
-        let a = f64::from(grad[i]);
+        let a = f64::from(a);
         assert!((a - n).abs() <= tol * (1.0 + n.abs()), "parameter {i}: analytic {a}, numeric {n}");
     }
     for i in 0..x.len() {

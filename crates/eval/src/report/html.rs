@@ -49,12 +49,13 @@ fn summary_table(html: &mut String, r: &Report) {
                 "FGD (latent)".into(),
                 "0".into(),
                 num(f.distance),
-                "extractor features (PCA, see docs)".into(),
+                format!("extractor features: {}", r.latent_extractor.as_deref().unwrap_or("?")),
             ],
         );
     }
     if let Some(a) = r.emotion_accuracy {
-        let note = format!("Gaussian naive-Bayes classifier on the latent features, {} windows", a.windows);
+        let classifier = r.emotion_classifier.as_deref().unwrap_or("?");
+        let note = format!("{classifier} classifier on the latent features, {} windows", a.windows);
         row(html, &["Emotion accuracy".into(), num(a.reference), num(a.generated), note]);
     }
     let bc_note = format!(

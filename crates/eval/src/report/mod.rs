@@ -4,7 +4,8 @@
 //!   (when `<name>.wav` is found), position MSE, jerk and acceleration.
 //! * Over the set: FGD in raw space (z-normalised 13-joint upper-body windows), the Hellinger distance of
 //!   the velocity histograms, L1div, jerk/acceleration mean ± std, length-weighted BC, MSE per emotion;
-//!   with an [`Extractor`], FGD in its latent space and the emotion accuracy of its classifier.
+//!   with an [`Extractor`] (autoencoder or PCA), FGD in its latent space and the emotion accuracy of its
+//!   classifier.
 //!
 //! [`html::render`] turns a [`Report`] into a self-contained page.
 
@@ -14,7 +15,7 @@ pub mod svg;
 use crate::beat::{beat_consistency, joint_speeds, mean_speeds, BeatParams, ZEGGS_UPPER_BODY};
 use crate::diversity::L1Diversity;
 use crate::emotion::{emotion_of_name, position_mse, PerEmotion};
-use crate::extractor::Extractor;
+use crate::extractor::{Extractor, ExtractorKind};
 use crate::frechet::{frechet_distance_of_samples, Frechet};
 use crate::histogram::{hellinger, Bins, Histogram};
 use crate::positions::Positions;
@@ -115,6 +116,10 @@ pub struct Report {
     pub fgd_latent: Option<Frechet>,
     /// Emotion classification of windows by the extractor's classifier (with `--extractor`).
     pub emotion_accuracy: Option<EmotionAccuracy>,
+    /// The extractor behind `fgd_latent`: `autoencoder` or `pca`, with its latent size and window.
+    pub latent_extractor: Option<String>,
+    /// The classifier behind `emotion_accuracy`: `softmax` or `naive-bayes`.
+    pub emotion_classifier: Option<String>,
 }
 
 /// Fraction of windows of labelled takes that the classifier assigns to the take's emotion.
@@ -285,6 +290,10 @@ pub fn evaluate(pairs: &[PairInput], config: &ReportConfig, extractor: Option<&E
         unpaired: Vec::new(),
         fgd_latent,
         emotion_accuracy,
+        latent_extractor: extractor.map(describe),
+        emotion_classifier: extractor
+            .and_then(|e| e.classifier.as_ref())
+            .map(|c| c.kind().name().to_string()),
         pairs: metrics,
     })
 }
@@ -380,6 +389,21 @@ pub fn write_report(report: &Report, dir: &Path) -> Result<(PathBuf, PathBuf)> {
     let html_path = dir.join("report.html");
     fileio::write_atomic(&html_path, html::render(report).as_bytes())?;
     Ok((json_path, html_path))
+}
+
+/// `autoencoder, 32-d latent, 30-frame windows (stride 15) at 30 fps`.
+fn describe(ex: &Extractor) -> String {
+    let kind = match ex.kind() {
+        ExtractorKind::Autoencoder => "autoencoder",
+        ExtractorKind::Pca => "pca",
+    };
+    format!(
+        "{kind}, {}-d latent, {}-frame windows (stride {}) at {} fps",
+        ex.latent(),
+        ex.window.frames,
+        ex.window.stride,
+        ex.fps
+    )
 }
 
 /// Latent FGD and emotion accuracy with a fitted extractor (its own joints, fps and window).
