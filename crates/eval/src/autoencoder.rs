@@ -1,12 +1,14 @@
 //! The GENEA / Yoon et al. FGD embedding network (EVALUATION.md §1.2), trained here to reconstruct
 //! z-normalised windows of joint positions.
 //!
-//! Encoder (`PoseEncoderConv`): Conv1d(dim→128, k3) → LReLU → Conv1d(128→64, k3) → LReLU →
-//! Conv1d(64→64, k4, stride 2) → LReLU → Conv1d(64→32, k3) → flatten → Linear 256 → LReLU → Linear 128 →
-//! LReLU → Linear `latent`. Decoder (`PoseDecoderConv`): Linear latent→64 → LReLU → Linear 4·frames →
-//! reshape (4, frames) → ConvT(4→32, k3) → LReLU → ConvT(32→32, k3) → LReLU → Conv(32→32, k3) →
-//! Conv(32→dim, k3). LeakyReLU slope 0.2. Differences from GENEA: no batch normalisation (features do not
-//! depend on batch statistics or train/eval mode), and the loss is the mean squared error.
+//! As in genea_numerical_evaluations `FGD/embedding_net.py`: encoder (`PoseEncoderConv`) Conv1d(dim→128,
+//! k3) → LReLU → Conv1d(128→64, k3) → LReLU → Conv1d(64→64, k4, stride 2) → LReLU → Conv1d(64→32, k3) →
+//! flatten → Linear 256 → Linear 128 → Linear `latent`; decoder (`PoseDecoderConv`) Linear latent→64 →
+//! Linear 4·frames → reshape (4, frames) → ConvT(4→32, k3) → LReLU → ConvT(32→32, k3) → LReLU →
+//! Conv(32→32, k3) → Conv(32→dim, k3). LReLU has slope 0.2. The fully connected parts have no activation:
+//! GENEA writes `nn.LeakyReLU(True)` there, which sets the negative slope to `True` = 1, the identity.
+//! Differences from GENEA: no batch normalisation (features do not depend on batch statistics or
+//! train/eval mode), and the loss is the mean squared error (GENEA: L1 plus L1 of first differences).
 //! Windows need at least 12 frames (the encoder's strided convolution).
 
 use crate::nn::{mse, Adam, Conv, Layer, Net, Rng};
@@ -69,14 +71,11 @@ impl Autoencoder {
             act,
             Layer::Conv1d(conv(64, 32, 3, 1)),
             Layer::Linear { cin: 32 * t, cout: 256 },
-            act,
             Layer::Linear { cin: 256, cout: 128 },
-            act,
             Layer::Linear { cin: 128, cout: latent },
         ];
         let decoder = [
             Layer::Linear { cin: latent, cout: 64 },
-            act,
             Layer::Linear { cin: 64, cout: 4 * frames },
             Layer::Reshape { channels: 4 },
             Layer::ConvTranspose1d(conv(4, 32, 3, 1)),
