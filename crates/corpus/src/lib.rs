@@ -292,7 +292,7 @@ mod tests {
     use std::collections::BTreeMap;
 
     fn small(takes_per_emotion: usize) -> CorpusConfig {
-        CorpusConfig { seed: 9, takes_per_emotion, take_seconds: 5.0, vector_dim: 4 }
+        CorpusConfig { seed: 9, takes_per_emotion, take_seconds: 5.0, vector_dim: 4, ..Default::default() }
     }
 
     fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {

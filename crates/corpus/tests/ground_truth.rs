@@ -58,8 +58,13 @@ fn corpus_files_keep_the_speech_to_gesture_relation() {
     let dir = match std::env::var_os("OHGESTURE_CORPUS_DIR") {
         Some(d) => PathBuf::from(d),
         None => {
-            let config =
-                corpus::CorpusConfig { seed: 5, takes_per_emotion: 1, take_seconds: 20.0, vector_dim: 4 };
+            let config = corpus::CorpusConfig {
+                seed: 5,
+                takes_per_emotion: 1,
+                take_seconds: 20.0,
+                vector_dim: 4,
+                ..Default::default()
+            };
             corpus::write(&config, tmp.path(), &indicatif::ProgressBar::hidden()).unwrap();
             tmp.path().to_path_buf()
         }

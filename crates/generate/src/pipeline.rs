@@ -71,6 +71,10 @@ pub struct Settings {
     pub seed: u64,
     /// Start from the last frames of this motion (ZeroEGGS skeleton) instead of the mean pose.
     pub seed_motion: Option<Bvh>,
+    /// Without `seed_motion`: give the first window the masked seed (zeros in normalised space, the
+    /// input condition dropout trains on) instead of the mean pose, so that it takes its posture from
+    /// the emotion rather than from a neutral seed. It equals the peers' first seed (PEERS.md G.8).
+    pub masked_first_seed: bool,
     /// Give up with [`Error::Deadline`] when a window would start after this instant.
     pub deadline: Option<Instant>,
 }
@@ -86,6 +90,7 @@ impl Default for Settings {
             guidance: 1.0,
             seed: 0,
             seed_motion: None,
+            masked_first_seed: false,
             deadline: None,
         }
     }
@@ -245,6 +250,9 @@ impl Generator {
         };
         let first_seed = match &settings.seed_motion {
             Some(bvh) => self.seed_from_bvh(bvh)?,
+            None if settings.masked_first_seed => {
+                vec![0.0; config.network.seed_frames * config.network.features]
+            }
             None => self.mean_pose_seed()?,
         };
         Ok(Options {

@@ -58,12 +58,15 @@ impl Plan {
         let net = &mut train.model.network;
         (net.latent, net.layers, net.heads, net.ff, net.local_heads) = (128, 2, 4, 256, 4);
         (net.style_latent, net.audio_latent) = (32, 32);
-        (train.lr, train.batch, train.seed) = (5e-4, 32, args.seed);
+        // Seed dropout at one half (the peers: 0.1) teaches the network to take the posture from the
+        // emotion when the seed is masked, as the first window is (`masked_first_seed`).
+        (train.lr, train.batch, train.seed, train.cond_mask_prob) = (5e-4, 32, args.seed, 0.5);
         (train.checkpoint_every, train.keep_last, train.valid_every, train.valid_windows) = (250, 2, 100, 64);
         train.steps = 1_000_000;
         // Independent voices: the emotion label is the only cue to the gesture style, so the model
         // must learn to follow it (with matching voices it could read the emotion off the prosody).
-        let mut corpus = corpus::CorpusConfig { seed: args.seed, independent_voices: true, ..Default::default() };
+        let mut corpus =
+            corpus::CorpusConfig { seed: args.seed, independent_voices: true, ..Default::default() };
         let mut plan = Plan { corpus: corpus.clone(), train, minutes: Some(args.minutes), sampler_steps: 50 };
         if args.quick {
             (corpus.takes_per_emotion, corpus.take_seconds) = (2, 6.0);
@@ -121,7 +124,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     let _ = std::fs::remove_dir_all(&run_dir);
     let trained = train_dataset(&train_args, &Arc::new(AtomicBool::new(false)), None)?;
     step(4, "generate the held-out speech in every emotion");
-    let held_out = held_out_takes(&out.dir("corpus"))?;
+    let held_out = held_out_takes(&out.dir("dataset"))?;
     let generator = Generator::load(&run_dir, None, None)?;
     for (stem, _) in &held_out {
         render(&generator, &vectors.vectors, &out, stem, plan.sampler_steps, args.seed)?;
@@ -146,7 +149,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&json["demo"])?);
     }
-    print_summary(&out, &figures, started);
+    print_summary(&out, &figures, &held_out[0].0, started);
     Ok(())
 }
 
@@ -154,19 +157,13 @@ fn step(n: usize, what: &str) {
     eprintln!("[{n}/5] {what}");
 }
 
-/// The corpus's validation takes: (stem, emotion).
-fn held_out_takes(corpus: &Path) -> anyhow::Result<Vec<(String, String)>> {
-    let flags = data::info::ValidationFlags::read(&corpus.join("info.csv"))?;
-    let mut takes = Vec::new();
-    for entry in std::fs::read_dir(corpus)? {
-        let path = entry?.path();
-        let Some(stem) = path.file_stem().and_then(|s| s.to_str()).map(str::to_string) else { continue };
-        if path.extension().is_some_and(|e| e == "bvh") && flags.is_validation(&stem) == Some(true) {
-            let emotion = eval::emotion::emotion_of_name(&stem).context("a corpus take names its emotion")?;
-            takes.push((stem, emotion.to_string()));
-        }
-    }
-    takes.sort();
+/// The takes `prepare` put in the validation split (never trained on): (stem, emotion).
+fn held_out_takes(dataset: &Path) -> anyhow::Result<Vec<(String, String)>> {
+    let dataset = data::Dataset::open(dataset)?;
+    let emotions = &dataset.info().emotions;
+    let takes: Vec<_> =
+        dataset.clips(data::Split::Valid).map(|c| (c.name.clone(), emotions[c.emotion].clone())).collect();
+    anyhow::ensure!(!takes.is_empty(), "{}: no validation takes to generate", dataset.dir().display());
     Ok(takes)
 }
 
@@ -184,18 +181,23 @@ fn render(
     let wav = corpus.join(format!("{stem}.wav"));
     let wave = audio::load(&wav, &audio::LoadOptions::default())?;
     let speech = generator.encode_speech(&wave.samples)?;
-    let transcript = text::read_transcript(&corpus.join(format!("{stem}.TextGrid")), &text::ReadOptions::default())?;
+    let transcript =
+        text::read_transcript(&corpus.join(format!("{stem}.TextGrid")), &text::ReadOptions::default())?;
     let words = generator.align_words(&transcript, vectors, speech.frames)?;
     let own = eval::emotion::emotion_of_name(stem).context("a corpus take names its emotion")?;
     for dir in ["emotions", "generated", "reference"] {
         std::fs::create_dir_all(out.dir(dir))?;
     }
     for emotion in model::EMOTIONS {
-        let settings = Settings { emotion: emotion.to_string(), steps, seed, ..Settings::default() };
+        let settings =
+            Settings { emotion: emotion.to_string(), steps, seed, masked_first_seed: true, ..Settings::default() };
         let generated = generator.generate(&speech, Some(&words), &settings, |_| {})?;
         let bvh = generator.to_bvh(&generated.normalised, &OutputOptions::default())?;
         let text = bvh.to_string();
-        fileio::write_atomic(&out.dir("emotions").join(format!("{emotion}_from_{stem}.bvh")), text.as_bytes())?;
+        fileio::write_atomic(
+            &out.dir("emotions").join(format!("{emotion}_from_{stem}.bvh")),
+            text.as_bytes(),
+        )?;
         if emotion == own {
             fileio::write_atomic(&out.dir("generated").join(format!("{stem}.bvh")), text.as_bytes())?;
         }
@@ -248,10 +250,13 @@ fn training_extractor(corpus: &Path, held_out: &[(String, String)]) -> anyhow::R
     Ok(Extractor::train(&takes, &labels, joints, eval::windows::WindowSpec::GENEA_30, 16)?)
 }
 
-fn print_summary(out: &Layout, f: &Figures, started: Instant) {
+fn print_summary(out: &Layout, f: &Figures, shown: &str, started: Instant) {
     let r = &f.report;
     let opt = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.3}"));
-    eprintln!("\ndone in {:.0} s. What the model learned (held-out speech):", started.elapsed().as_secs_f64());
+    eprintln!(
+        "\ndone in {:.0} s. What the model learned (held-out speech):",
+        started.elapsed().as_secs_f64()
+    );
     eprintln!("  emotion accuracy, every take in every emotion: {:.3} (chance 0.167)", f.accuracy);
     eprintln!(
         "  beat consistency: generated {} vs time-shifted speech {} (reference {} vs {})",
@@ -271,4 +276,11 @@ fn print_summary(out: &Layout, f: &Figures, started: Instant) {
     ] {
         eprintln!("  {what:22} {}", path.display());
     }
+    let file = |dir: &str, ext: &str| out.dir(dir).join(format!("{shown}.{ext}")).display().to_string();
+    eprintln!(
+        "watch it:\n  ohgesture view {} --audio {} --compare {}",
+        file("generated", "bvh"),
+        file("reference", "wav"),
+        file("reference", "bvh")
+    );
 }

@@ -85,6 +85,10 @@ pub struct GenerateArgs {
     /// Start from the last frames of this BVH (ZeroEGGS skeleton) instead of the mean pose.
     #[arg(long)]
     seed_motion: Option<PathBuf>,
+    /// Start from the masked seed (the peers' first seed) instead of the mean pose: the first window
+    /// takes its posture from the emotion.
+    #[arg(long, conflicts_with = "seed_motion")]
+    masked_first_seed: bool,
     /// Frames per second of the BVH written (reached by slerp).
     #[arg(long, default_value_t = 60.0)]
     fps: f64,
@@ -231,6 +235,7 @@ fn settings(args: &GenerateArgs) -> anyhow::Result<Settings> {
         guidance: args.guidance,
         seed: args.seed,
         seed_motion,
+        masked_first_seed: args.masked_first_seed,
         deadline: None,
     })
 }
