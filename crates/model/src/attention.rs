@@ -7,6 +7,12 @@ use rayon::prelude::*;
 /// GPT-NeoX "rotate-half" rotary rotation of every `head`-wide slice of each `width`-wide token row, the
 /// token in row r having position `first_position + r`. `inv_freq` has `head / 2` entries.
 pub fn rotary(x: &mut [f32], width: usize, head: usize, inv_freq: &[f32], first_position: usize) {
+    rotate(x, width, head, inv_freq, first_position, 1.0)
+}
+
+/// [`rotary`] with the angles multiplied by `sign`: +1 is the rotation, −1 its transpose (the rotation
+/// by the opposite angle), which is its backward pass.
+pub fn rotate(x: &mut [f32], width: usize, head: usize, inv_freq: &[f32], first_position: usize, sign: f32) {
     let half = head / 2;
     let mut cos = vec![0.0f32; half];
     let mut sin = vec![0.0f32; half];
@@ -15,6 +21,7 @@ pub fn rotary(x: &mut [f32], width: usize, head: usize, inv_freq: &[f32], first_
         for j in 0..half {
             let angle = p * inv_freq[j];
             (sin[j], cos[j]) = angle.sin_cos();
+            sin[j] *= sign;
         }
         for h in row.chunks_exact_mut(head) {
             let (x1, x2) = h.split_at_mut(half);

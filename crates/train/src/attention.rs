@@ -6,29 +6,7 @@
 
 use model::kernels::{matmul, softmax, Mat, MatMut};
 
-/// The rotary rotation of `model::attention::rotary` (sign +1) or its transpose, the rotation by the
-/// opposite angle (sign −1), which is its backward pass.
-pub fn rotate(x: &mut [f32], width: usize, head: usize, inv_freq: &[f32], first_position: usize, sign: f32) {
-    let half = head / 2;
-    let mut cos = vec![0.0f32; half];
-    let mut sin = vec![0.0f32; half];
-    for (r, row) in x.chunks_exact_mut(width).enumerate() {
-        let p = (first_position + r) as f32;
-        for j in 0..half {
-            let angle = p * inv_freq[j];
-            (sin[j], cos[j]) = angle.sin_cos();
-            sin[j] *= sign;
-        }
-        for h in row.chunks_exact_mut(head) {
-            let (x1, x2) = h.split_at_mut(half);
-            for j in 0..half {
-                let (a, b) = (x1[j], x2[j]);
-                x1[j] = a * cos[j] - b * sin[j];
-                x2[j] = b * cos[j] + a * sin[j];
-            }
-        }
-    }
-}
+pub use model::attention::rotate;
 
 /// Shape of the causal local attention of one sample: q = k = v = `frames × width` rows, heads of `head`
 /// channels, windows of `window` frames; every key is valid (training windows are never masked).

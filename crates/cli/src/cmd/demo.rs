@@ -189,8 +189,13 @@ fn render(
         std::fs::create_dir_all(out.dir(dir))?;
     }
     for emotion in model::EMOTIONS {
-        let settings =
-            Settings { emotion: emotion.to_string(), steps, seed, masked_first_seed: true, ..Settings::default() };
+        let settings = Settings {
+            emotion: emotion.to_string(),
+            steps,
+            seed,
+            masked_first_seed: true,
+            ..Settings::default()
+        };
         let generated = generator.generate(&speech, Some(&words), &settings, |_| {})?;
         let bvh = generator.to_bvh(&generated.normalised, &OutputOptions::default())?;
         let text = bvh.to_string();
