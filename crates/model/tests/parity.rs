@@ -1,53 +1,11 @@
 //! Parity of the forward pass with the peers' PyTorch outputs (golden/MANIFEST.md §1–2, max |Δ| ≤ 1e-4),
 //! loading the golden weights directly and again after a round trip through a checkpoint folder.
 
-use fileio::{fixture, Npz};
-use model::{Checkpoint, Denoiser, Inputs, Variant, Workspace};
+use fileio::fixture;
+use model::{Checkpoint, Denoiser, InputArrays, Variant, Workspace};
 use std::path::Path;
 
 const TOL: f32 = 1e-4;
-
-/// The arrays of a golden forward case.
-struct Case {
-    batch: usize,
-    x: Vec<f32>,
-    t: Vec<i64>,
-    seed: Vec<f32>,
-    style: Vec<f32>,
-    audio: Vec<f32>,
-    text: Option<Vec<f32>>,
-    mask: Vec<bool>,
-}
-
-impl Case {
-    fn read(npz: &mut Npz) -> Self {
-        let x = npz.array::<f32>("x").unwrap();
-        Case {
-            batch: x.shape[0],
-            x: x.data,
-            t: npz.array::<i64>("t").unwrap().data,
-            seed: npz.array::<f32>("seed").unwrap().data,
-            style: npz.array::<f32>("style").unwrap().data,
-            audio: npz.array::<f32>("audio").unwrap().data,
-            text: npz.contains("text").then(|| npz.array::<f32>("text").unwrap().data),
-            mask: npz.array::<bool>("mask_local").unwrap().data,
-        }
-    }
-
-    fn inputs(&self) -> Inputs<'_> {
-        Inputs {
-            batch: self.batch,
-            frames: 88,
-            x: &self.x,
-            t: &self.t,
-            seed: &self.seed,
-            style: &self.style,
-            audio: &self.audio,
-            text: self.text.as_deref(),
-            mask_local: Some(&self.mask),
-        }
-    }
-}
 
 /// A golden output member as C-order f32 (the peers' outputs are permuted tensors, saved Fortran-ordered).
 fn golden(path: &Path, name: &str) -> Vec<f32> {
@@ -59,9 +17,9 @@ fn max_diff(a: &[f32], b: &[f32]) -> f32 {
     a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
 }
 
-fn run(net: &Denoiser, case: &Case, uncond: bool, ws: &mut Workspace) -> Vec<f32> {
+fn run(net: &Denoiser, case: &InputArrays, uncond: bool, ws: &mut Workspace) -> Vec<f32> {
     let mut out = vec![0.0; case.x.len()];
-    net.forward(&case.inputs(), &vec![uncond; case.batch], ws, &mut out).unwrap();
+    net.forward(&case.inputs(), &vec![uncond; case.batch()], ws, &mut out).unwrap();
     out
 }
 
@@ -76,8 +34,7 @@ fn assert_close(name: &str, got: &[f32], want: &[f32]) {
 fn check_cases(net: &Denoiser, cases: &[(&Path, &str, Option<&str>)]) {
     let mut ws = Workspace::default();
     for (path, out_name, uncond_name) in cases {
-        let mut npz = Npz::open(path).unwrap();
-        let case = Case::read(&mut npz);
+        let case = InputArrays::read_npz(path).unwrap();
         let label = format!("{}:{out_name}", path.display());
         assert_close(&label, &run(net, &case, false, &mut ws), &golden(path, out_name));
         if let Some(u) = uncond_name {
@@ -140,19 +97,8 @@ fn guidance_pair_as_one_batch_equals_two_passes() {
         return;
     };
     let net = Checkpoint::load(&pt, None).unwrap().denoiser().unwrap();
-    let mut npz = Npz::open(&c1).unwrap();
-    let one = Case::read(&mut npz);
-    let twice = |v: &[f32]| [v, v].concat();
-    let pair = Case {
-        batch: 2,
-        x: twice(&one.x),
-        t: vec![one.t[0]; 2],
-        seed: twice(&one.seed),
-        style: twice(&one.style),
-        audio: twice(&one.audio),
-        text: None,
-        mask: [one.mask.clone(), one.mask.clone()].concat(),
-    };
+    let one = InputArrays::read_npz(&c1).unwrap();
+    let pair = one.doubled();
     let mut out = vec![0.0; pair.x.len()];
     net.forward(&pair.inputs(), &[false, true], &mut Workspace::default(), &mut out).unwrap();
     let half = one.x.len();
@@ -167,9 +113,8 @@ fn text_changes_the_output_of_text_variants() {
     else {
         return;
     };
-    let mut npz = Npz::open(&c1).unwrap();
-    let case = Case::read(&mut npz);
-    let silent = Case { text: Some(vec![0.0; case.text.as_ref().unwrap().len()]), ..Case::read(&mut npz) };
+    let case = InputArrays::read_npz(&c1).unwrap();
+    let silent = InputArrays { text: Some(vec![0.0; case.text.as_ref().unwrap().len()]), ..case.clone() };
     let mut ws = Workspace::default();
     for variant in [Variant::OhgestureCompat, Variant::Ohgesture] {
         let net = Checkpoint::load(&st, Some(variant)).unwrap().denoiser().unwrap();
@@ -185,11 +130,10 @@ fn attention_over_time_differs_from_per_token_and_reaches_the_past_only_through_
     else {
         return;
     };
-    let mut npz = Npz::open(&c1).unwrap();
-    let case = Case::read(&mut npz);
+    let case = InputArrays::read_npz(&c1).unwrap();
     // Perturb frame 60 of x_t: the per-token model changes frames 60..=76 only (PEERS.md §A.5), the
     // temporal one changes every frame.
-    let mut poked = Case::read(&mut npz);
+    let mut poked = case.clone();
     for feat in 0..1141 {
         poked.x[feat * 88 + 60] += 1.0;
     }

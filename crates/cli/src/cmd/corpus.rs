@@ -3,7 +3,6 @@
 
 use anyhow::Context;
 use clap::Args as ClapArgs;
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -52,12 +51,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         vector_dim: args.vector_dim,
         independent_voices: args.independent_voices,
     };
-    let bar = ProgressBar::new(0);
-    bar.set_style(
-        ProgressStyle::with_template("corpus [{bar:30}] {pos}/{len} takes ({eta})")
-            .expect("the template is valid")
-            .progress_chars("=> "),
-    );
+    let bar = crate::progress::bar(0, "takes");
+    bar.set_message("corpus");
     let started = Instant::now();
     let summary = corpus::write(&config, &args.output, &bar)
         .with_context(|| format!("writing the corpus into {}", args.output.display()))?;

@@ -98,7 +98,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     let out = Layout { root: args.output.clone() };
     std::fs::create_dir_all(&out.root).with_context(|| format!("creating {}", out.root.display()))?;
     step(1, "synthetic corpus");
-    let bar = indicatif::ProgressBar::new(0);
+    let bar = crate::progress::bar(0, "takes");
     let corpus = corpus::write(&plan.corpus, &out.dir("corpus"), &bar)?;
     bar.finish_and_clear();
     step(2, "prepare");

@@ -4,7 +4,6 @@ use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
 use diffusion::Sampler;
 use generate::{Generator, OutputOptions, Progress, Settings, Speech};
-use indicatif::{ProgressBar, ProgressStyle};
 use model::Variant;
 use motion::{Bvh, ReadOptions};
 use std::path::{Path, PathBuf};
@@ -126,7 +125,7 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     let settings = settings(&args)?;
     let config = generator.config();
     let stride = config.network.frames - config.network.seed_frames;
-    let bar = progress_bar(speech.frames.div_ceil(stride) * settings.steps);
+    let bar = crate::progress::bar((speech.frames.div_ceil(stride) * settings.steps) as u64, "steps");
     let generated = generator.generate(&speech, text.as_deref(), &settings, |p: Progress| {
         bar.set_position((p.window * p.steps + p.step) as u64);
         bar.set_message(format!("window {}/{}", p.window + 1, p.windows));
@@ -238,14 +237,4 @@ fn settings(args: &GenerateArgs) -> anyhow::Result<Settings> {
         masked_first_seed: args.masked_first_seed,
         deadline: None,
     })
-}
-
-fn progress_bar(total: usize) -> ProgressBar {
-    let bar = ProgressBar::new(total as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} {msg} [{bar:30}] {pos}/{len} steps ({eta})")
-            .expect("the template is valid")
-            .progress_chars("=> "),
-    );
-    bar
 }

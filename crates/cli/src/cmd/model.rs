@@ -2,7 +2,7 @@
 
 use anyhow::{bail, Context};
 use clap::Args;
-use model::{Checkpoint, Inputs, Variant, Workspace};
+use model::{Checkpoint, InputArrays, Variant, Workspace};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -51,82 +51,17 @@ pub struct ConvertArgs {
     json: bool,
 }
 
-/// The arrays of a denoise input file.
-struct InputArrays {
-    shape: Vec<usize>,
-    x: Vec<f32>,
-    t: Vec<i64>,
-    seed: Vec<f32>,
-    style: Vec<f32>,
-    audio: Vec<f32>,
-    text: Option<Vec<f32>>,
-    mask_local: Option<Vec<bool>>,
-}
-
-impl InputArrays {
-    fn read(path: &Path) -> anyhow::Result<Self> {
-        let mut npz = fileio::Npz::open(path)?;
-        let x = npz.array::<f32>("x")?;
-        if x.shape.len() < 2 {
-            bail!("{}: x has shape {:?}, expected (B, features, 1, F)", path.display(), x.shape);
-        }
-        let mut optional = |name: &str| npz.contains(name).then(|| npz.array::<f32>(name)).transpose();
-        let text = optional("text")?.map(|a| a.data);
-        let mask_local =
-            if npz.contains("mask_local") { Some(npz.array::<bool>("mask_local")?.data) } else { None };
-        Ok(Self {
-            shape: x.shape.clone(),
-            x: x.data,
-            t: npz.array::<i64>("t")?.data,
-            seed: npz.array::<f32>("seed")?.data,
-            style: npz.array::<f32>("style")?.data,
-            audio: npz.array::<f32>("audio")?.data,
-            text,
-            mask_local,
-        })
-    }
-
-    /// The inputs twice over, the conditional copy first: the guidance pair as one batch.
-    fn doubled(&self) -> Self {
-        let two = |v: &[f32]| [v, v].concat();
-        Self {
-            shape: self.shape.clone(),
-            x: two(&self.x),
-            t: [&self.t[..], &self.t[..]].concat(),
-            seed: two(&self.seed),
-            style: two(&self.style),
-            audio: two(&self.audio),
-            text: self.text.as_deref().map(two),
-            mask_local: self.mask_local.as_ref().map(|m| [&m[..], &m[..]].concat()),
-        }
-    }
-
-    fn inputs(&self, batch: usize) -> Inputs<'_> {
-        Inputs {
-            batch,
-            frames: *self.shape.last().unwrap(),
-            x: &self.x,
-            t: &self.t,
-            seed: &self.seed,
-            style: &self.style,
-            audio: &self.audio,
-            text: self.text.as_deref(),
-            mask_local: self.mask_local.as_deref(),
-        }
-    }
-}
-
 pub fn denoise(args: DenoiseArgs) -> anyhow::Result<()> {
     let ckpt = Checkpoint::load(&args.checkpoint, args.variant)?;
     let variant = ckpt.config.variant;
     let net = ckpt.denoiser()?;
-    let arrays = InputArrays::read(&args.inputs)?;
-    let batch = arrays.shape[0];
+    let arrays = InputArrays::read_npz(&args.inputs)?;
+    let batch = arrays.batch();
     let pair = arrays.doubled();
     let uncond: Vec<bool> = (0..2 * batch).map(|i| i >= batch).collect();
     let mut out = vec![0f32; pair.x.len()];
     let start = Instant::now();
-    net.forward(&pair.inputs(2 * batch), &uncond, &mut Workspace::default(), &mut out)
+    net.forward(&pair.inputs(), &uncond, &mut Workspace::default(), &mut out)
         .with_context(|| format!("{}: inputs do not fit the {variant} network", args.inputs.display()))?;
     let ms = start.elapsed().as_secs_f64() * 1e3;
     let (cond, null) = out.split_at(arrays.x.len());
