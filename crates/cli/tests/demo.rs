@@ -40,4 +40,7 @@ fn quick_demo_writes_every_artefact() {
     let emotions = std::fs::read_dir(out.join("emotions")).unwrap().count();
     assert_eq!(emotions, 36, "each held-out take in each of the six emotions");
     assert!(out.join("run/loss.png").is_file());
+    let page = std::fs::read_to_string(out.join("viewer.html")).unwrap();
+    assert!(page.contains("window.OHG_CONFIG = {") && page.contains("data:audio/wav;base64,"));
+    assert!(!page.contains("/viewer.js"), "the viewer page needs no server");
 }

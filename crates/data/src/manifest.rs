@@ -15,7 +15,8 @@ pub const MANIFEST_FILE: &str = "manifest.json";
 /// The `format` field of every manifest.
 pub const FORMAT: &str = "ohgesture-dataset";
 /// Bumped when the layout changes incompatibly.
-pub const FORMAT_VERSION: u32 = 1;
+/// 2: audio shards hold speech features normalised with the training statistics (1: raw).
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Windows of `window` frames every `stride` frames in a clip of `frames` frames:
 /// `floor((frames − window) / stride) + 1`, or 0 for a clip shorter than one window.

@@ -4,8 +4,8 @@
 //! 2. Each take's features are computed in parallel ([`crate::take::compute`]) into the cache, unless
 //!    the cache already holds them for the same inputs and options ([`crate::cache`]): a second run
 //!    with nothing changed rebuilds nothing, a changed input rebuilds that take only.
-//! 3. From the cache: f64 statistics over the training split (`stats.safetensors`), then the shards
-//!    with normalised motion, then `manifest.json`, each written atomically. The manifest is removed
+//! 3. From the cache: f64 statistics of motion and speech features over the training split
+//!    (`stats.safetensors`), then the shards with both normalised, then `manifest.json`, each written atomically. The manifest is removed
 //!    first and written last, so an interrupted run never leaves a manifest that disagrees with the
 //!    shards. When the manifest's `build_key` shows the shards already hold this exact content, they
 //!    are not rewritten.
@@ -418,7 +418,7 @@ fn write_dataset(dir: &Path, cache: &TakeCache, prepared: &[Prepared], manifest:
             .filter_map(|c| Some((c, entry_of(&c.name)?)))
             .collect()
     };
-    let stats = training_stats(cache, &of_split(Split::Train))?;
+    let stats = training_stats(cache, &of_split(Split::Train), manifest.audio.dim)?;
     stats.write_safetensors(&dir.join(STATS_FILE))?;
     let text = manifest.text_dim.is_some();
     for split in Split::ALL {

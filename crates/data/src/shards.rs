@@ -1,5 +1,7 @@
-//! The split shards: each clip's cached features concatenated, motion normalised with the training
-//! statistics, as little-endian f32 (`train.motion.f32`, `train.audio.f32`, `train.text.f32`, `valid.*`).
+//! The split shards: each clip's cached features concatenated, motion and speech features normalised
+//! with the training statistics, as little-endian f32 (`train.motion.f32`, `train.audio.f32`,
+//! `train.text.f32`, `valid.*`). Raw speech features span hundreds of units (dB, cepstra) against the
+//! onset strength's few: normalised, every one starts on an equal footing in the audio projection.
 
 use crate::cache::{CacheEntry, Stream, TakeCache};
 use crate::error::Result;
@@ -15,11 +17,16 @@ pub fn shard_path(dataset: &Path, split: Split, stream: Stream) -> PathBuf {
     dataset.join(format!("{}.{}.f32", split.name(), stream.name()))
 }
 
-/// f64 statistics of the raw motion of `clips` (the training split).
-pub fn training_stats(cache: &TakeCache, clips: &[(&Clip, &CacheEntry)]) -> Result<Stats> {
-    let maps = map_all(cache, clips, Stream::Motion)?;
-    let frames = maps.iter().map(|m| m.values());
-    Ok(Stats::compute(frames, motion::features::layout::DIMS)?)
+/// f64 statistics of the raw motion of `clips` (the training split), with those of their speech
+/// features (`audio_dim` values a frame) as [`Stats::audio`].
+pub fn training_stats(cache: &TakeCache, clips: &[(&Clip, &CacheEntry)], audio_dim: usize) -> Result<Stats> {
+    let of = |stream: Stream, dims: usize| -> Result<Stats> {
+        let maps = map_all(cache, clips, stream)?;
+        Ok(Stats::compute(maps.iter().map(|m| m.values()), dims)?)
+    };
+    let mut stats = of(Stream::Motion, motion::features::layout::DIMS)?;
+    stats.audio = Some(Box::new(of(Stream::Audio, audio_dim)?));
+    Ok(stats)
 }
 
 /// Writes the shards of one split (`clips` in shard order), each file atomically.
@@ -32,8 +39,24 @@ pub fn write_split(
     text: bool,
 ) -> Result<()> {
     let motion = map_all(cache, clips, Stream::Motion)?;
-    fileio::write_atomic_with(&shard_path(dataset, split, Stream::Motion), |w| {
-        for m in &motion {
+    write_normalised(&shard_path(dataset, split, Stream::Motion), &motion, stats)?;
+    if let Some(audio_stats) = &stats.audio {
+        let audio = map_all(cache, clips, Stream::Audio)?;
+        write_normalised(&shard_path(dataset, split, Stream::Audio), &audio, audio_stats)?;
+    }
+    if text {
+        let maps = map_all(cache, clips, Stream::Text)?;
+        fileio::write_atomic_with(&shard_path(dataset, split, Stream::Text), |w| {
+            maps.iter().try_for_each(|m| w.write_all(bytemuck::cast_slice(m.values())))
+        })?;
+    }
+    Ok(())
+}
+
+/// The clips' features `(x − mean) / max(std, 0.01)` (in f64), as f32, into one shard.
+fn write_normalised(path: &Path, clips: &[MappedF32], stats: &Stats) -> Result<()> {
+    fileio::write_atomic_with(path, |w| {
+        for m in clips {
             let raw: Vec<f64> = m.values().iter().map(|&x| x as f64).collect();
             let normalised = stats.normalise(&raw).map_err(std::io::Error::other)?;
             for x in normalised {
@@ -42,16 +65,6 @@ pub fn write_split(
         }
         Ok(())
     })?;
-    let mut streams = vec![Stream::Audio];
-    if text {
-        streams.push(Stream::Text);
-    }
-    for stream in streams {
-        let maps = map_all(cache, clips, stream)?;
-        fileio::write_atomic_with(&shard_path(dataset, split, stream), |w| {
-            maps.iter().try_for_each(|m| w.write_all(bytemuck::cast_slice(m.values())))
-        })?;
-    }
     Ok(())
 }
 

@@ -109,28 +109,39 @@ fn builds_the_expected_windows_and_rebuilds_only_what_changed() {
     assert_eq!(prepare(&options(&zeggs, &out)).unwrap().rebuilt, 0);
 }
 
-/// Normalised training motion has zero mean and unit std in every dimension whose std is above the
-/// 0.01 floor (the others are constant and normalise to 0).
+/// Normalised training motion and speech features have zero mean and unit std in every dimension
+/// whose std is above the 0.01 floor (the others are constant and normalise to 0).
 fn check_normalised_over_train(dir: &Path, dataset: &Dataset) {
-    let bytes = std::fs::read(dir.join("train.motion.f32")).unwrap();
-    let values: Vec<f32> = bytes.chunks_exact(4).map(|b| f32::from_le_bytes(b.try_into().unwrap())).collect();
-    let frames = values.len() / DIMS;
-    assert_eq!(frames, dataset.info().train.frames);
     let stats = dataset.stats();
+    let frames = dataset.info().train.frames;
+    let varying = check_normalised(&dir.join("train.motion.f32"), frames, &stats.std);
+    assert!(varying > 300, "only {varying} varying motion dims");
+    let audio = stats.audio.as_ref().expect("prepare records the speech statistics");
+    assert_eq!(audio.dims(), dataset.info().audio.dim);
+    let varying = check_normalised(&dir.join("train.audio.f32"), frames, &audio.std);
+    assert!(varying > audio.dims() / 2, "only {varying} varying speech dims");
+}
+
+/// Checks one normalised shard of `frames` rows of `raw_std.len()` values; returns the varying dims.
+fn check_normalised(shard: &Path, frames: usize, raw_std: &[f64]) -> usize {
+    let dims = raw_std.len();
+    let bytes = std::fs::read(shard).unwrap();
+    let values: Vec<f32> = bytes.chunks_exact(4).map(|b| f32::from_le_bytes(b.try_into().unwrap())).collect();
+    assert_eq!(values.len(), frames * dims, "{}", shard.display());
     let mut varying = 0;
-    for d in 0..DIMS {
-        let column = values.iter().skip(d).step_by(DIMS).map(|&x| x as f64);
+    for (d, &raw) in raw_std.iter().enumerate() {
+        let column = values.iter().skip(d).step_by(dims).map(|&x| x as f64);
         let mean = column.clone().sum::<f64>() / frames as f64;
         let std = (column.map(|x| (x - mean).powi(2)).sum::<f64>() / frames as f64).sqrt();
-        assert!(mean.abs() < 1e-4, "dim {d}: mean {mean}");
-        if stats.std[d] >= 0.01 {
+        assert!(mean.abs() < 1e-4, "{} dim {d}: mean {mean}", shard.display());
+        if raw >= 0.01 {
             varying += 1;
-            assert!((std - 1.0).abs() < 1e-4, "dim {d}: std {std}");
+            assert!((std - 1.0).abs() < 1e-4, "{} dim {d}: std {std}", shard.display());
         } else {
-            assert!(std < 1.0 + 1e-6, "dim {d}: std {std}");
+            assert!(std < 1.0 + 1e-6, "{} dim {d}: std {std}", shard.display());
         }
     }
-    assert!(varying > 300, "only {varying} varying dims");
+    varying
 }
 
 /// Every window is the right slice of its take's own features (computed here, independently).
@@ -145,6 +156,8 @@ fn check_windows_match_the_takes(zeggs: &Path, dataset: &Dataset) {
             let motion = stats.normalise(&encoded.values).unwrap();
             let wave = audio::load(&zeggs.join(format!("{}.wav", clip.name)), &Default::default()).unwrap();
             let sound = audio::acoustic::encode(&wave.samples, 16_000, 20.0).unwrap();
+            let raw: Vec<f64> = sound.data.iter().map(|&x| x as f64).collect();
+            let sound = stats.audio.as_ref().unwrap().normalise(&raw).unwrap();
             for k in 0..clip.windows {
                 let w = dataset.window(split, clip.first_window + k);
                 let start = k * 10;
@@ -155,7 +168,10 @@ fn check_windows_match_the_takes(zeggs: &Path, dataset: &Dataset) {
                     w.motion.iter().zip(expected).map(|(a, b)| (*a as f64 - b).abs()).fold(0.0, f64::max);
                 // The cache holds f32 features, normalised in f64: within f32 rounding of the reference.
                 assert!(worst < 1e-3, "{} window {k}: motion differs by {worst}", clip.name);
-                assert_eq!(w.audio, &sound.data[start * 57..(start + 88) * 57], "{} window {k}", clip.name);
+                let expected = &sound[start * 57..(start + 88) * 57];
+                let worst =
+                    w.audio.iter().zip(expected).map(|(a, b)| (*a as f64 - b).abs()).fold(0.0, f64::max);
+                assert!(worst < 1e-5, "{} window {k}: speech features differ by {worst}", clip.name);
                 assert_eq!(w.text, None);
                 seen += 1;
             }
@@ -332,7 +348,15 @@ fn wavlm_features_are_the_encoders_own() {
         model.encode_motion_rate(&wave.samples, audio::wavlm::encode::Layer::Last, &mut |_, _| {}).unwrap();
     assert_eq!(dataset.windows(Split::Train), 2);
     let w = dataset.window(Split::Train, 1);
-    assert_eq!(w.audio, &expected.data[10 * 16..98 * 16]);
+    let raw: Vec<f64> = expected.data.iter().map(|&x| x as f64).collect();
+    let normalised = dataset.stats().audio.as_ref().unwrap().normalise(&raw).unwrap();
+    let worst = w
+        .audio
+        .iter()
+        .zip(&normalised[10 * 16..98 * 16])
+        .map(|(a, b)| (*a as f64 - b).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-5, "the WavLM features, normalised: off by {worst}");
     assert!(w.audio.iter().any(|&x| x != 0.0));
 
     // Another encoder is another option: every take is rebuilt.

@@ -140,6 +140,17 @@ impl Generator {
                 format!("{}: {} dimensions, the gesture features {DIMS}", stats_path.display(), stats.dims()),
             ));
         }
+        if let Some(audio) = stats.audio.as_ref().filter(|a| a.dims() != ckpt.config.audio.dim) {
+            return Err(input_error(
+                "stats",
+                format!(
+                    "{}: speech statistics of {} dimensions, the checkpoint's audio has {}",
+                    stats_path.display(),
+                    audio.dims(),
+                    ckpt.config.audio.dim
+                ),
+            ));
+        }
         let encoder = (ckpt.config.audio.encoder == "acoustic").then_some(SpeechEncoder::Acoustic);
         Ok(Self { net: ckpt.denoiser()?, stats, encoder, source: checkpoint.to_path_buf() })
     }
@@ -213,6 +224,18 @@ impl Generator {
         Ok(Speech { frames: features.rows, dim: features.cols, data: features.data })
     }
 
+    /// The speech features as the network was trained on them: normalised with the checkpoint's speech
+    /// statistics where it has them (runs on datasets from `prepare`), else as they are (the peers').
+    fn network_audio<'s>(&self, speech: &'s Speech) -> Result<std::borrow::Cow<'s, [f32]>, Error> {
+        // A width that does not match is left for the condition checks to report with both numbers.
+        let Some(audio) = self.stats.audio.as_ref().filter(|a| a.dims() == speech.dim) else {
+            return Ok(std::borrow::Cow::Borrowed(&speech.data));
+        };
+        let raw: Vec<f64> = speech.data.iter().map(|&x| f64::from(x)).collect();
+        let normalised = audio.normalise(&raw)?;
+        Ok(std::borrow::Cow::Owned(normalised.into_iter().map(|x| x as f32).collect()))
+    }
+
     /// The transcript's word vectors on `frames` motion frames (OHGesture's alignment; subword vectors
     /// for unknown words when the vectors have them).
     pub fn align_words(
@@ -281,7 +304,8 @@ impl Generator {
             );
         }
         let opts = self.options(settings)?;
-        let cond = Conditions { frames: speech.frames, audio: &speech.data, audio_dim: speech.dim, text };
+        let audio = self.network_audio(speech)?;
+        let cond = Conditions { frames: speech.frames, audio: &audio, audio_dim: speech.dim, text };
         let started = Instant::now();
         let normalised = crate::generate_before(&self.net, &cond, &opts, settings.deadline, &mut progress)?;
         Ok(Generated {
@@ -419,8 +443,8 @@ impl Stream<'_> {
         crate::check_deadline(self.deadline)?;
         let config = self.generator.config();
         let plan = crate::WindowPlan::new(speech.frames, config.network.frames, config.network.seed_frames)?;
-        let cond =
-            Conditions { frames: speech.frames, audio: &speech.data, audio_dim: speech.dim, text: None };
+        let audio = self.generator.network_audio(speech)?;
+        let cond = Conditions { frames: speech.frames, audio: &audio, audio_dim: speech.dim, text: None };
         crate::check_conditions(config, &cond)?;
         let w = self.session.window_index();
         self.session.window(

@@ -5,7 +5,8 @@
 //! dimensions that are constant in the data normalise to exactly 0.
 //!
 //! Files: the peers' pair of `.npz` archives (member `mean` in one, `std` in the other, f64), or our
-//! `stats.safetensors` with f64 tensors `mean` and `std` of shape (D,).
+//! `stats.safetensors` with f64 tensors `mean` and `std` of shape (D,), and, for models trained on
+//! normalised speech features, `audio_mean` and `audio_std` of shape (audio dim,).
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -32,6 +33,10 @@ pub enum StatsError {
 pub struct Stats {
     pub mean: Vec<f64>,
     pub std: Vec<f64>,
+    /// Statistics of the speech features, when the model was trained on them normalised (as `prepare`
+    /// does): generation normalises its speech features the same way. Absent for the peers' statistics
+    /// (their networks read raw WavLM features).
+    pub audio: Option<Box<Stats>>,
 }
 
 impl Stats {
@@ -40,7 +45,7 @@ impl Stats {
         if mean.len() != std.len() {
             return Err(StatsError::Shape(format!("mean has {} dims but std has {}", mean.len(), std.len())));
         }
-        Ok(Self { mean, std })
+        Ok(Self { mean, std, audio: None })
     }
 
     pub fn dims(&self) -> usize {
@@ -79,7 +84,7 @@ impl Stats {
             }
         }
         let std = sq.iter().map(|s| (s / rows as f64).sqrt()).collect();
-        Ok(Self { mean, std })
+        Ok(Self { mean, std, audio: None })
     }
 
     fn check_dims(&self, len: usize) -> Result<(), StatsError> {
@@ -111,7 +116,8 @@ impl Stats {
         Self::new(mean, std)
     }
 
-    /// Our `stats.safetensors` (f64 or f32 tensors `mean`, `std`).
+    /// Our `stats.safetensors` (f64 or f32 tensors `mean`, `std`, and optionally `audio_mean`,
+    /// `audio_std`).
     pub fn read_safetensors(path: &Path) -> Result<Self, StatsError> {
         let bytes = std::fs::read(path).map_err(|source| StatsError::Io { path: path.into(), source })?;
         let format = |message: String| StatsError::Format { path: path.into(), message };
@@ -130,7 +136,19 @@ impl Stats {
                 other => Err(format(format!("tensor '{name}' has dtype {other:?}, expected F64 or F32"))),
             }
         };
-        Self::new(read("mean")?, read("std")?).map_err(|e| format(e.to_string()))
+        let mut stats = Self::new(read("mean")?, read("std")?).map_err(|e| format(e.to_string()))?;
+        let names = file.names();
+        let has = |name: &str| names.contains(&name);
+        match (has("audio_mean"), has("audio_std")) {
+            (true, true) => {
+                let audio =
+                    Self::new(read("audio_mean")?, read("audio_std")?).map_err(|e| format(e.to_string()))?;
+                stats.audio = Some(Box::new(audio));
+            }
+            (false, false) => {}
+            _ => return Err(format("has only one of audio_mean and audio_std".into())),
+        }
+        Ok(stats)
     }
 
     /// Writes our `stats.safetensors` (f64), atomically.
@@ -140,13 +158,18 @@ impl Stats {
             message: e.to_string(),
         };
         let bytes = |v: &[f64]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
-        let (mean, std) = (bytes(&self.mean), bytes(&self.std));
-        let shape = vec![self.dims()];
-        let f64_view = safetensors::tensor::TensorView::new;
-        let tensors = [
-            ("mean", f64_view(safetensors::Dtype::F64, shape.clone(), &mean).map_err(format)?),
-            ("std", f64_view(safetensors::Dtype::F64, shape, &std).map_err(format)?),
-        ];
+        let mut arrays = vec![("mean", &self.mean), ("std", &self.std)];
+        if let Some(audio) = &self.audio {
+            arrays.extend([("audio_mean", &audio.mean), ("audio_std", &audio.std)]);
+        }
+        let data: Vec<(&str, Vec<u8>, usize)> = arrays.iter().map(|(n, v)| (*n, bytes(v), v.len())).collect();
+        let tensors = data
+            .iter()
+            .map(|(name, bytes, len)| {
+                let view = safetensors::tensor::TensorView::new(safetensors::Dtype::F64, vec![*len], bytes);
+                Ok((*name, view.map_err(format)?))
+            })
+            .collect::<Result<Vec<_>, StatsError>>()?;
         let out = safetensors::serialize(tensors, None::<HashMap<String, String>>).map_err(format)?;
         fileio::write_atomic(path, &out)?;
         Ok(())
@@ -227,6 +250,11 @@ mod tests {
         stats.write_safetensors(&dir.path().join(STATS_FILE)).unwrap();
         assert_eq!(Stats::load(dir.path()).unwrap(), stats);
         assert_eq!(Stats::load(&dir.path().join(STATS_FILE)).unwrap(), stats);
+        let mut with_audio = stats.clone();
+        with_audio.audio = Some(Box::new(Stats::new(vec![-50.0, 3.0], vec![30.0, 9.0]).unwrap()));
+        let path = dir.path().join("with_audio.safetensors");
+        with_audio.write_safetensors(&path).unwrap();
+        assert_eq!(Stats::load(&path).unwrap(), with_audio, "the speech statistics travel in the same file");
         let err = Stats::load(&dir.path().join("nothing.txt")).unwrap_err().to_string();
         assert!(err.contains("nothing.txt"), "{err}");
         std::fs::write(dir.path().join("bad.safetensors"), b"garbage").unwrap();

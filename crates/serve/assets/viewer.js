@@ -2,8 +2,8 @@
 // sync, play/pause, scrub, speed and an orbiting camera. `window.ohg` exposes the playback state (and
 // <body data-*> mirrors it) so tests can read the joint count and watch the time advance.
 import * as THREE from 'three';
-import { BVHLoader } from '/vendor/three/BVHLoader.js';
-import { OrbitControls } from '/vendor/three/OrbitControls.js';
+import { BVHLoader } from 'three/addons/BVHLoader.js';
+import { OrbitControls } from 'three/addons/OrbitControls.js';
 
 const state = { ready: false, joints: 0, frames: 0, frame: 0, time: 0, duration: 0, playing: false, speed: 1, emotion: null, rendered: 0 };
 window.ohg = state;
@@ -170,7 +170,8 @@ function setEmotion(emotion) {
 }
 
 async function start() {
-  const config = await (await fetch('/config.json')).json();
+  // A standalone page (`ohgesture view --html`) carries its configuration and files inline.
+  const config = window.OHG_CONFIG || await (await fetch('/config.json')).json();
   setEmotion(config.emotion);
   if (config.upload) setupUpload(config.emotions || []);
   if (config.audio) audio.src = config.audio;

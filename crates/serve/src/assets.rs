@@ -32,6 +32,11 @@ const FILES: [(&str, &str, &str); 7] = [
     ("/vendor/three/LICENSE", "text/plain; charset=utf-8", include_str!("../assets/vendor/three/LICENSE")),
 ];
 
+/// The text of the static file served at `path` (empty for an unknown path).
+pub fn source(path: &str) -> &'static str {
+    FILES.iter().find(|f| f.0 == path).map_or("", |f| f.2)
+}
+
 /// The routes of the static files.
 pub fn router<S: Clone + Send + Sync + 'static>() -> Router<S> {
     FILES.iter().fold(Router::new(), |router, &(path, content_type, body)| {

@@ -104,3 +104,26 @@ fn the_viewer_draws_both_skeletons_and_plays() {
     assert!(variance > 20.0, "the canvas is blank (variance {variance})");
     assert!(blue > 200 && orange > 200, "both figures are drawn: {blue} blue, {orange} orange pixels");
 }
+
+#[test]
+fn the_standalone_page_plays_from_disk() {
+    if !Path::new(CHROMIUM).exists() {
+        println!("skipped: {CHROMIUM} is missing (apt-get install -y chromium)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let Some(ckpt) = common::checkpoint(dir.path()) else { return };
+    let generator = Generator::load(&ckpt, None, None).unwrap();
+    let files = ViewFiles {
+        motion: generated(&generator, 2.0, 3),
+        compare: Some(generated(&generator, 2.0, 4)),
+        audio: None,
+        emotion: Some("sad".into()),
+    };
+    let page = dir.path().join("viewer.html");
+    std::fs::write(&page, files.standalone_html()).unwrap();
+    // No server: the modules and motions come from the page itself over file://.
+    let (joints, frame, time, rendered) = page_state(&format!("file://{}", page.display()), 3000);
+    assert_eq!(joints, motion::zeggs::JOINT_COUNT);
+    assert!(rendered >= 2 && time > 0.0 && frame > 0, "time advances: frame {frame} at {time} s");
+}

@@ -69,12 +69,15 @@ impl Local {
         let heads = width / head;
         let slots = self.slots();
         let mut ds = vec![0.0f32; slots];
+        // dL/dq of the current query, added to its row after its keys (one of which is itself).
+        let mut dq = vec![0.0f32; head];
         dx.fill(0.0);
         for q in 0..x.len() / width {
             for hi in 0..heads {
                 let h0 = hi * head;
                 let p = &probs[(q * heads + hi) * slots..][..slots];
                 let dq_out = &dout[q * width + h0..][..head];
+                let xq = &x[q * width + h0..][..head];
                 let mut weighted = 0.0f32;
                 for (slot, d) in ds.iter_mut().enumerate() {
                     *d = match self.key(q, slot) {
@@ -86,15 +89,16 @@ impl Local {
                 for (slot, d) in ds.iter_mut().enumerate() {
                     *d = p[slot] * (*d - weighted) * scale;
                 }
+                dq.fill(0.0);
                 for (slot, &dsv) in ds.iter().enumerate() {
                     let Some(k) = self.key(q, slot) else { continue };
                     let pv = p[slot];
-                    for c in h0..h0 + head {
-                        let (xq, xk) = (x[q * width + c], x[k * width + c]);
-                        dx[q * width + c] += dsv * xk;
-                        dx[k * width + c] += dsv * xq + pv * dout[q * width + c];
-                    }
+                    let xk = &x[k * width + h0..][..head];
+                    dq.iter_mut().zip(xk).for_each(|(a, &b)| *a += dsv * b);
+                    let dk = &mut dx[k * width + h0..][..head];
+                    dk.iter_mut().zip(xq).zip(dq_out).for_each(|((d, &a), &g)| *d += dsv * a + pv * g);
                 }
+                dx[q * width + h0..][..head].iter_mut().zip(&dq).for_each(|(d, &a)| *d += a);
             }
         }
     }

@@ -2,6 +2,7 @@
 //! dropout masks, drawn from one [`StepRng`], into buffers reused from step to step.
 
 use diffusion::Schedule;
+use rayon::prelude::*;
 
 use crate::loss::forward_process;
 use crate::window::WindowRef;
@@ -28,7 +29,7 @@ pub struct Batcher {
 
 impl Batcher {
     /// Fills the batch with windows `indices` of `source`. Per sample, in order: t ~ U{0..T−1}, then the
-    /// emotion and seed dropouts (each with probability `drop`); then ε for the whole batch. A window whose
+    /// emotion and seed dropouts (each with probability `drop`); then ε, one forked stream per sample. A window whose
     /// slices or label do not fit `model` is an error naming it.
     pub fn fill(
         &mut self,
@@ -78,13 +79,16 @@ impl Batcher {
         }
         resize(&mut self.eps, self.x0.len());
         resize(&mut self.x_t, self.x0.len());
+        // One noise stream per sample, forked in order, so the batch is the same on any thread count.
+        let streams: Vec<_> = (0..b).map(|_| rng.noise.fork()).collect();
         let per = f * feat;
-        for s in 0..b {
-            let range = s * per..(s + 1) * per;
-            let (x0, eps, x_t) =
-                (&self.x0[range.clone()], &mut self.eps[range.clone()], &mut self.x_t[range]);
-            forward_process(schedule, self.t[s], x0, &mut rng.noise, eps, x_t);
-        }
+        let (x0, t) = (&self.x0, &self.t);
+        (self.eps.par_chunks_mut(per), self.x_t.par_chunks_mut(per), streams)
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(s, (eps, x_t, mut noise))| {
+                forward_process(schedule, t[s], &x0[s * per..(s + 1) * per], &mut noise, eps, x_t)
+            });
         Ok(())
     }
 

@@ -30,23 +30,27 @@ pub fn forward_process(
 /// The loss over a batch of `batch` samples (`pred` and `target` of equal length, `batch` equal parts),
 /// accumulated in f64, and its gradient with respect to `pred` into `grad`.
 pub fn huber_loss(pred: &[f32], target: &[f32], batch: usize, grad: &mut [f32]) -> f64 {
+    use rayon::prelude::*;
     let per_sample = pred.len() / batch;
     let scale = 1.0 / (per_sample * batch) as f64;
-    let mut total = 0.0f64;
-    for ((p, t), g) in pred
-        .chunks_exact(per_sample)
-        .zip(target.chunks_exact(per_sample))
-        .zip(grad.chunks_exact_mut(per_sample))
-    {
-        let mut sum = 0.0f64;
-        for ((&p, &t), g) in p.iter().zip(t).zip(g.iter_mut()) {
-            let diff = (p - t) as f64;
-            sum += if diff.abs() < 1.0 { 0.5 * diff * diff } else { diff.abs() - 0.5 };
-            *g = (diff.clamp(-1.0, 1.0) * scale) as f32;
-        }
-        total += sum / per_sample as f64;
-    }
-    total / batch as f64
+    let per_sample_loss: Vec<f64> = (
+        pred.par_chunks_exact(per_sample),
+        target.par_chunks_exact(per_sample),
+        grad.par_chunks_exact_mut(per_sample),
+    )
+        .into_par_iter()
+        .map(|(p, t, g)| {
+            let mut sum = 0.0f64;
+            for ((&p, &t), g) in p.iter().zip(t).zip(g.iter_mut()) {
+                let diff = (p - t) as f64;
+                sum += if diff.abs() < 1.0 { 0.5 * diff * diff } else { diff.abs() - 0.5 };
+                *g = (diff.clamp(-1.0, 1.0) * scale) as f32;
+            }
+            sum / per_sample as f64
+        })
+        .collect();
+    // Summed in sample order, so the loss does not depend on the thread count.
+    per_sample_loss.iter().sum::<f64>() / batch as f64
 }
 
 #[cfg(test)]

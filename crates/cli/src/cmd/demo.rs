@@ -29,7 +29,7 @@ pub struct DemoArgs {
     #[arg(short, long, default_value = "ohgesture-demo")]
     output: PathBuf,
     /// Training time, minutes (the rest of the demo takes about a minute).
-    #[arg(long, default_value_t = 4.0)]
+    #[arg(long, default_value_t = 6.0)]
     minutes: f64,
     /// Seed of the corpus, the training and the sampling.
     #[arg(long, default_value_t = 0)]
@@ -41,6 +41,13 @@ pub struct DemoArgs {
     #[arg(long)]
     json: bool,
 }
+
+/// The demo's sampler: DDIM with η = 1. A network trained for minutes predicts a blurred x̂0 from
+/// heavy noise; the deterministic path (η = 0) keeps that blur and the motion freezes, while the noise
+/// η = 1 puts back at every step lets the later, low-noise steps restore the gestures.
+const SAMPLER: diffusion::Sampler = diffusion::Sampler::Ddim { eta: 1.0 };
+/// Classifier-free guidance γ (OHGesture's x̂0 = γ·G(c) + (1 − γ)·G(c∅)): 2 strengthens the emotion.
+const GUIDANCE: f32 = 2.0;
 
 /// Sizes of one demo run.
 struct Plan {
@@ -149,6 +156,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&json["demo"])?);
     }
+    write_viewer_page(&out, &held_out[0])?;
     print_summary(&out, &figures, &held_out[0].0, started);
     Ok(())
 }
@@ -194,6 +202,8 @@ fn render(
             steps,
             seed,
             masked_first_seed: true,
+            sampler: SAMPLER,
+            guidance: GUIDANCE,
             ..Settings::default()
         };
         let generated = generator.generate(&speech, Some(&words), &settings, |_| {})?;
@@ -255,6 +265,17 @@ fn training_extractor(corpus: &Path, held_out: &[(String, String)]) -> anyhow::R
     Ok(Extractor::train(&takes, &labels, joints, eval::windows::WindowSpec::GENEA_30, 16)?)
 }
 
+/// `viewer.html`: the first held-out take, generated beside its reference with the speech, in one file.
+fn write_viewer_page(out: &Layout, (stem, emotion): &(String, String)) -> anyhow::Result<()> {
+    let file = |dir: &str, ext: &str| out.dir(dir).join(format!("{stem}.{ext}"));
+    let (motion, reference, speech) =
+        (file("generated", "bvh"), file("reference", "bvh"), file("reference", "wav"));
+    let files =
+        serve::ViewFiles::read(&motion, Some(&reference), Some(&speech), Some(emotion.to_lowercase()))?;
+    fileio::write_atomic(&out.root.join("viewer.html"), files.standalone_html().as_bytes())?;
+    Ok(())
+}
+
 fn print_summary(out: &Layout, f: &Figures, shown: &str, started: Instant) {
     let r = &f.report;
     let opt = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.3}"));
@@ -278,12 +299,14 @@ fn print_summary(out: &Layout, f: &Figures, shown: &str, started: Instant) {
         ("every emotion", out.dir("emotions")),
         ("reference BVH + WAV", out.dir("reference")),
         ("model (a checkpoint)", out.dir("run")),
+        ("viewer page", out.root.join("viewer.html")),
     ] {
         eprintln!("  {what:22} {}", path.display());
     }
     let file = |dir: &str, ext: &str| out.dir(dir).join(format!("{shown}.{ext}")).display().to_string();
     eprintln!(
-        "watch it:\n  ohgesture view {} --audio {} --compare {}",
+        "watch it: open {} in a browser, or\n  ohgesture view {} --audio {} --compare {}",
+        out.root.join("viewer.html").display(),
         file("generated", "bvh"),
         file("reference", "wav"),
         file("reference", "bvh")

@@ -44,7 +44,8 @@ pub struct GenerateArgs {
     #[arg(long)]
     loudness: bool,
     /// Audio features made elsewhere: (frames × dim) .npy at the model's frame rate (20 fps published),
-    /// e.g. WavLM-Large interpolated to 20 fps. The output lasts as many frames.
+    /// e.g. WavLM-Large interpolated to 20 fps, unnormalised (a checkpoint trained here normalises them
+    /// with its speech statistics). The output lasts as many frames.
     #[arg(long)]
     audio_features: Option<PathBuf>,
     /// The words with their times (TextGrid, MFA CSV, TSV, Gentle/Whisper JSON, SRT, WebVTT), for

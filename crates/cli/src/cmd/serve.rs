@@ -13,7 +13,8 @@ use std::time::Duration;
 #[derive(Args)]
 #[command(after_help = "Examples:
   ohgesture view out.bvh --audio speech.wav
-  ohgesture view out.bvh --compare reference.bvh --emotion happy --addr 127.0.0.1:8000 --open")]
+  ohgesture view out.bvh --compare reference.bvh --emotion happy --addr 127.0.0.1:8000 --open
+  ohgesture view out.bvh --audio speech.wav --html out.html   (one file that opens from disk)")]
 pub struct ViewArgs {
     /// The motion to show (BVH).
     motion: PathBuf,
@@ -35,6 +36,9 @@ pub struct ViewArgs {
     /// Open the page in the default browser (xdg-open).
     #[arg(long)]
     open: bool,
+    /// Write the page, with three.js and the files inline, to this HTML file instead of serving it.
+    #[arg(long, value_name = "FILE")]
+    html: Option<PathBuf>,
     /// Print the URL as JSON ({"url": ..}).
     #[arg(long)]
     json: bool,
@@ -95,6 +99,11 @@ pub struct ServeArgs {
 
 pub fn view(args: ViewArgs) -> anyhow::Result<()> {
     let files = ViewFiles::read(&args.motion, args.compare.as_deref(), args.audio.as_deref(), args.emotion)?;
+    if let Some(html) = &args.html {
+        fileio::write_atomic(html, files.standalone_html().as_bytes())?;
+        eprintln!("wrote {}: open it in a browser", html.display());
+        return Ok(());
+    }
     let (json, open) = (args.json, args.open);
     serve::serve_blocking(args.addr, args.public, files.router(), |addr| announce(addr, json, open))?;
     Ok(())
