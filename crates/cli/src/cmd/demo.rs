@@ -28,8 +28,9 @@ pub struct DemoArgs {
     /// The output folder.
     #[arg(short, long, default_value = "ohgesture-demo")]
     output: PathBuf,
-    /// Training time, minutes (the rest of the demo takes about a minute).
-    #[arg(long, default_value_t = 6.0)]
+    /// Most training time, minutes: training stops after 2000 steps or this, whichever comes first (the
+    /// rest of the demo takes about a minute).
+    #[arg(long, default_value_t = 8.0)]
     minutes: f64,
     /// Seed of the corpus, the training and the sampling.
     #[arg(long, default_value_t = 0)]
@@ -42,12 +43,18 @@ pub struct DemoArgs {
     json: bool,
 }
 
-/// The demo's sampler: DDIM with η = 1. A network trained for minutes predicts a blurred x̂0 from
+/// The demo's sampler: DDIM with η = 0.5. A network trained for minutes predicts a blurred x̂0 from
 /// heavy noise; the deterministic path (η = 0) keeps that blur and the motion freezes, while the noise
-/// η = 1 puts back at every step lets the later, low-noise steps restore the gestures.
-const SAMPLER: diffusion::Sampler = diffusion::Sampler::Ddim { eta: 1.0 };
-/// Classifier-free guidance γ (OHGesture's x̂0 = γ·G(c) + (1 − γ)·G(c∅)): 2 strengthens the emotion.
-const GUIDANCE: f32 = 2.0;
+/// η > 0 puts back at every step lets the later, low-noise steps restore the gestures (η = 1 is as
+/// lively but more jittery).
+const SAMPLER: diffusion::Sampler = diffusion::Sampler::Ddim { eta: 0.5 };
+/// Classifier-free guidance γ (OHGesture's x̂0 = γ·G(c) + (1 − γ)·G(c∅)): 2.5 strengthens the emotion
+/// (on seed 0: accuracy 0.65 at γ = 2, 0.83 at 2.5, 0.86 at 3, where the beat gap narrows).
+const GUIDANCE: f32 = 2.5;
+/// Optimiser steps: a fixed count, so that every machine that finishes them within `--minutes`
+/// trains the same network (training is deterministic whatever the thread count). About 5.7 minutes
+/// on a 2-core machine.
+const TRAIN_STEPS: u64 = 2000;
 
 /// Sizes of one demo run.
 struct Plan {
@@ -69,7 +76,7 @@ impl Plan {
         // emotion when the seed is masked, as the first window is (`masked_first_seed`).
         (train.lr, train.batch, train.seed, train.cond_mask_prob) = (5e-4, 32, args.seed, 0.5);
         (train.checkpoint_every, train.keep_last, train.valid_every, train.valid_windows) = (250, 2, 100, 64);
-        train.steps = 1_000_000;
+        train.steps = TRAIN_STEPS;
         // Independent voices: the emotion label is the only cue to the gesture style, so the model
         // must learn to follow it (with matching voices it could read the emotion off the prosody).
         let mut corpus =
