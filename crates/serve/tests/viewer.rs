@@ -65,33 +65,42 @@ fn inspect(png_path: &Path) -> (f64, usize, usize) {
     (variance, blue, orange)
 }
 
-#[test]
-fn the_viewer_draws_both_skeletons_and_plays() {
+/// Two generated motions of `seconds` to show side by side, or `None` (with the reason printed) where
+/// Chromium or the fixtures are missing.
+fn two_motions(dir: &Path, seconds: f64, emotion: &str) -> Option<ViewFiles> {
     if !Path::new(CHROMIUM).exists() {
         println!("skipped: {CHROMIUM} is missing (apt-get install -y chromium)");
-        return;
+        return None;
     }
-    let dir = tempfile::tempdir().unwrap();
-    let Some(ckpt) = common::checkpoint(dir.path()) else { return };
-    let generator = Generator::load(&ckpt, None, None).unwrap();
-    let files = ViewFiles {
-        motion: generated(&generator, 4.0, 1),
-        compare: Some(generated(&generator, 4.0, 2)),
+    let generator = Generator::load(&common::checkpoint(dir)?, None, None).unwrap();
+    Some(ViewFiles {
+        motion: generated(&generator, seconds, 1),
+        compare: Some(generated(&generator, seconds, 2)),
         audio: None,
-        emotion: Some("happy".into()),
-    };
-    let runtime = tokio::runtime::Runtime::new().unwrap();
-    let addr = runtime.block_on(common::start(files.router()));
-    let url = format!("http://{addr}/");
+        emotion: Some(emotion.into()),
+    })
+}
 
+/// The page at `url` shows the 75-joint skeleton and its clock moves on.
+fn assert_plays(url: &str) {
     // Virtual time pauses while the page loads and software WebGL renders slowly on a busy machine, so
     // one long budget: the clock is 0 when the motions are shown and has moved on by a later frame.
-    let (joints, frame, time, rendered) = page_state(&url, 3000);
+    let (joints, frame, time, rendered) = page_state(url, 3000);
     assert_eq!(joints, motion::zeggs::JOINT_COUNT, "the ZeroEGGS skeleton has 75 joints");
     assert!(
         rendered >= 2 && time > 0.0 && frame > 0,
         "time advances: frame {frame} at {time} s, {rendered} rendered"
     );
+}
+
+#[test]
+fn the_viewer_draws_both_skeletons_and_plays() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(files) = two_motions(dir.path(), 4.0, "happy") else { return };
+    let runtime = tokio::runtime::Runtime::new().unwrap();
+    let addr = runtime.block_on(common::start(files.router()));
+    let url = format!("http://{addr}/");
+    assert_plays(&url);
 
     let shot: PathBuf = std::env::temp_dir().join("ohgesture-viewer-test.png");
     let run = chromium(&url, 2000, &[format!("--screenshot={}", shot.display())]);
@@ -107,23 +116,10 @@ fn the_viewer_draws_both_skeletons_and_plays() {
 
 #[test]
 fn the_standalone_page_plays_from_disk() {
-    if !Path::new(CHROMIUM).exists() {
-        println!("skipped: {CHROMIUM} is missing (apt-get install -y chromium)");
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
-    let Some(ckpt) = common::checkpoint(dir.path()) else { return };
-    let generator = Generator::load(&ckpt, None, None).unwrap();
-    let files = ViewFiles {
-        motion: generated(&generator, 2.0, 3),
-        compare: Some(generated(&generator, 2.0, 4)),
-        audio: None,
-        emotion: Some("sad".into()),
-    };
+    let Some(files) = two_motions(dir.path(), 2.0, "sad") else { return };
     let page = dir.path().join("viewer.html");
     std::fs::write(&page, files.standalone_html()).unwrap();
     // No server: the modules and motions come from the page itself over file://.
-    let (joints, frame, time, rendered) = page_state(&format!("file://{}", page.display()), 3000);
-    assert_eq!(joints, motion::zeggs::JOINT_COUNT);
-    assert!(rendered >= 2 && time > 0.0 && frame > 0, "time advances: frame {frame} at {time} s");
+    assert_plays(&format!("file://{}", page.display()));
 }
