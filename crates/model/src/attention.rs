@@ -1,7 +1,7 @@
 //! The position-dependent parts of the network: the rotary rotation, the causal local attention
 //! (PEERS.md §A.5–A.6) and the transformer's multi-head self-attention.
 
-use crate::kernels::softmax;
+use crate::kernels::{matmul, softmax, Mat, MatMut};
 use rayon::prelude::*;
 
 /// GPT-NeoX "rotate-half" rotary rotation of every `head`-wide slice of each `width`-wide token row, the
@@ -93,88 +93,31 @@ impl LocalKeys<'_> {
     }
 }
 
-/// Query rows per parallel task of the attentions.
+/// Query rows per parallel task of the local attention.
 const QUERY_BLOCK: usize = 45;
 
-/// Multi-head scaled dot-product self-attention of one sequence: `qkv` holds `tokens` rows of
-/// `[q | k | v]` (each `width` wide), the heads' outputs go to `out` (`tokens × width`); `scores` is
-/// scratch of at least `width · tokens` (the keys, transposed). Blocks of query rows run in parallel.
-pub fn self_attention(qkv: &[f32], out: &mut [f32], width: usize, heads: usize, scores: &mut [f32]) {
+/// Multi-head scaled dot-product self-attention of one sequence, keeping the probabilities: `qkv` is
+/// `tokens × 3·width` (`[q | k | v]`), `out` `tokens × width`, `probs` `heads × tokens × tokens`. Each
+/// head is two matrix products on strided views of `qkv` (scores q·kᵀ, then probabilities·v), so the
+/// multiply-adds run in the matrix kernel: at 89 tokens about three times faster than loops over keys.
+/// The heads' scores and softmax run in parallel.
+pub fn self_attention(qkv: &[f32], out: &mut [f32], probs: &mut [f32], width: usize, heads: usize) {
     let tokens = qkv.len() / (3 * width);
-    // k_t[c][j] = channel c of key j, so that one query's scores are contiguous multiply-adds.
-    let k_t = &mut scores[..width * tokens];
-    for (j, row) in qkv.chunks_exact(3 * width).enumerate() {
-        for (c, &v) in row[width..2 * width].iter().enumerate() {
-            k_t[c * tokens + j] = v;
+    let head = width / heads;
+    let scale = (head as f32).powf(-0.5);
+    probs[..heads * tokens * tokens].par_chunks_mut(tokens * tokens).enumerate().for_each(|(h, p)| {
+        let q = Mat::rows(&qkv[h * head..], tokens, head, 3 * width);
+        let k_t = Mat { data: &qkv[width + h * head..], rows: head, cols: tokens, rs: 1, cs: 3 * width };
+        matmul(MatMut::rows(p, tokens, tokens, tokens), q, k_t, false);
+        for row in p.chunks_exact_mut(tokens) {
+            row.iter_mut().for_each(|v| *v *= scale);
+            softmax(row);
         }
-    }
-    let heads = Heads { qkv, k_t, width, head: width / heads, tokens };
-    out.par_chunks_mut(QUERY_BLOCK * width).enumerate().for_each(|(bi, out_block)| {
-        let mut p = vec![0.0f32; tokens];
-        heads.attend(bi * QUERY_BLOCK, out_block, &mut p);
     });
-}
-
-/// The operands of [`self_attention`].
-struct Heads<'a> {
-    qkv: &'a [f32],
-    k_t: &'a [f32],
-    width: usize,
-    head: usize,
-    tokens: usize,
-}
-
-impl Heads<'_> {
-    /// Every head of the query rows from `first` on into `out_block`; `p` is scratch of `tokens`.
-    fn attend(&self, first: usize, out_block: &mut [f32], p: &mut [f32]) {
-        #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has AVX-512.
-            return unsafe { self.attend_avx512(first, out_block, p) };
-        }
-        self.attend_rows::<false>(first, out_block, p)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    unsafe fn attend_avx512(&self, first: usize, out_block: &mut [f32], p: &mut [f32]) {
-        self.attend_rows::<true>(first, out_block, p)
-    }
-
-    /// The loops, written to vectorise along keys (scores) and channels (output); `FMA` where the
-    /// instruction set has fused multiply-add.
-    #[inline(always)]
-    fn attend_rows<const FMA: bool>(&self, first: usize, out_block: &mut [f32], p: &mut [f32]) {
-        let (width, head, tokens) = (self.width, self.head, self.tokens);
-        let scale = (head as f32).powf(-0.5);
-        for (i, o_row) in out_block.chunks_exact_mut(width).enumerate() {
-            let q_row = &self.qkv[(first + i) * 3 * width..][..width];
-            for h0 in (0..width).step_by(head) {
-                p.fill(0.0);
-                let k_t = self.k_t[h0 * tokens..(h0 + head) * tokens].chunks_exact(tokens);
-                for (&q, k) in q_row[h0..h0 + head].iter().zip(k_t) {
-                    let q = q * scale;
-                    p.iter_mut().zip(k).for_each(|(s, &k)| *s = madd::<FMA>(q, k, *s));
-                }
-                softmax(p);
-                let o = &mut o_row[h0..h0 + head];
-                o.fill(0.0);
-                for (j, &pj) in p.iter().enumerate() {
-                    let v = &self.qkv[j * 3 * width + 2 * width + h0..][..head];
-                    o.iter_mut().zip(v).for_each(|(o, &v)| *o = madd::<FMA>(pj, v, *o));
-                }
-            }
-        }
-    }
-}
-
-/// `a·b + c`, fused where `FMA` (a libm call otherwise, hence the switch).
-#[inline(always)]
-fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
-    if FMA {
-        a.mul_add(b, c)
-    } else {
-        a * b + c
+    for (h, p) in probs.chunks_exact(tokens * tokens).take(heads).enumerate() {
+        let v = Mat::rows(&qkv[2 * width + h * head..], tokens, head, 3 * width);
+        let dst = MatMut::rows(&mut out[h * head..], tokens, head, width);
+        matmul(dst, Mat::rows(p, tokens, tokens, tokens), v, false);
     }
 }
 

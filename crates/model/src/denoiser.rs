@@ -59,7 +59,8 @@ pub struct Workspace {
     qkv: Vec<f32>,
     attn: Vec<f32>,
     ff: Vec<f32>,
-    scores: Vec<f32>,
+    /// Self-attention probabilities, `(heads, tokens, tokens)`.
+    probs: Vec<f32>,
     /// One workspace per sample where a batch is split across threads.
     samples: Vec<Workspace>,
 }
@@ -281,10 +282,10 @@ impl Denoiser {
         if w.config.variant.attends_over_time() {
             let qkv = grow(&mut ws.qkv, rows * 3 * d);
             l.in_proj.apply(Mat::rows(&ws.h, rows, d, d), MatMut::rows(qkv, rows, 3 * d, 3 * d));
-            let scores = grow(&mut ws.scores, d * tokens);
+            let probs = grow(&mut ws.probs, n.heads * tokens * tokens);
             for s in 0..b {
                 let seq = &qkv[s * tokens * 3 * d..(s + 1) * tokens * 3 * d];
-                self_attention(seq, &mut attn[s * tokens * d..(s + 1) * tokens * d], d, n.heads, scores);
+                self_attention(seq, &mut attn[s * tokens * d..(s + 1) * tokens * d], probs, d, n.heads);
             }
         } else {
             // One key per query: softmax is 1, so attention returns the token's own value projection.

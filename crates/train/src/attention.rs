@@ -104,31 +104,7 @@ impl Local {
     }
 }
 
-/// Multi-head self-attention of one sequence, saving the probabilities: `qkv` is `tokens × 3·width`
-/// (`[q | k | v]`), `out` `tokens × width`, `probs` `heads × tokens × tokens`.
-pub fn self_attention_forward(qkv: &[f32], out: &mut [f32], probs: &mut [f32], width: usize, heads: usize) {
-    let tokens = qkv.len() / (3 * width);
-    let head = width / heads;
-    let scale = (head as f32).powf(-0.5);
-    for (h, p) in probs.chunks_exact_mut(tokens * tokens).enumerate() {
-        let q = Mat::rows(&qkv[h * head..], tokens, head, 3 * width);
-        let k_t = Mat { data: &qkv[width + h * head..], rows: head, cols: tokens, rs: 1, cs: 3 * width };
-        matmul(MatMut::rows(p, tokens, tokens, tokens), q, k_t, false);
-        for row in p.chunks_exact_mut(tokens) {
-            row.iter_mut().for_each(|v| *v *= scale);
-            softmax(row);
-        }
-        let v = Mat::rows(&qkv[2 * width + h * head..], tokens, head, 3 * width);
-        matmul(
-            MatMut::rows(&mut out[h * head..], tokens, head, width),
-            Mat::rows(p, tokens, tokens, tokens),
-            v,
-            false,
-        );
-    }
-}
-
-/// Backward of [`self_attention_forward`]: `dqkv` (overwritten, `tokens × 3·width`) from `dout`;
+/// Backward of [`model::attention::self_attention`]: `dqkv` (overwritten, `tokens × 3·width`) from `dout`;
 /// `scratch` holds `tokens²` values.
 pub fn self_attention_backward(
     qkv: &[f32],

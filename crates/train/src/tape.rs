@@ -5,8 +5,9 @@
 
 use rayon::prelude::*;
 
-use crate::attention::{rotate, self_attention_forward, Local};
+use crate::attention::{rotate, Local};
 use crate::ops::{grow, layer_norm_saved, residual};
+use model::attention::self_attention;
 use model::kernels::{gelu, silu, Mat, MatMut};
 use model::Weights;
 
@@ -203,7 +204,7 @@ impl Tape {
             attn.par_chunks_mut(tokens * d)
                 .zip(qkv.par_chunks(tokens * 3 * d))
                 .zip(probs.par_chunks_mut(n.heads * tokens * tokens))
-                .for_each(|((o, qkv), p)| self_attention_forward(qkv, o, p, d, n.heads));
+                .for_each(|((o, qkv), p)| self_attention(qkv, o, p, d, n.heads));
         } else {
             // One key per query: the attention returns the token's own value projection.
             let mut dst = MatMut::rows(attn, rows, d, d);
