@@ -144,6 +144,17 @@ fn check_normalised(shard: &Path, frames: usize, raw_std: &[f64]) -> usize {
     varying
 }
 
+/// Raw speech features normalised with the dataset's speech statistics, as its shards hold them.
+fn normalised_speech(dataset: &Dataset, raw: &[f32]) -> Vec<f64> {
+    let raw: Vec<f64> = raw.iter().map(|&x| x as f64).collect();
+    dataset.stats().audio.as_ref().expect("speech statistics").normalise(&raw).unwrap()
+}
+
+fn max_abs_diff(got: &[f32], expected: &[f64]) -> f64 {
+    assert_eq!(got.len(), expected.len());
+    got.iter().zip(expected).map(|(a, b)| (*a as f64 - b).abs()).fold(0.0, f64::max)
+}
+
 /// Every window is the right slice of its take's own features (computed here, independently).
 fn check_windows_match_the_takes(zeggs: &Path, dataset: &Dataset) {
     let stats = dataset.stats();
@@ -156,21 +167,16 @@ fn check_windows_match_the_takes(zeggs: &Path, dataset: &Dataset) {
             let motion = stats.normalise(&encoded.values).unwrap();
             let wave = audio::load(&zeggs.join(format!("{}.wav", clip.name)), &Default::default()).unwrap();
             let sound = audio::acoustic::encode(&wave.samples, 16_000, 20.0).unwrap();
-            let raw: Vec<f64> = sound.data.iter().map(|&x| x as f64).collect();
-            let sound = stats.audio.as_ref().unwrap().normalise(&raw).unwrap();
+            let sound = normalised_speech(dataset, &sound.data);
             for k in 0..clip.windows {
                 let w = dataset.window(split, clip.first_window + k);
                 let start = k * 10;
                 assert_eq!((w.clip, w.start_frame, w.emotion), (clip.name.as_str(), start, clip.emotion));
                 assert_eq!(w.motion.len(), 88 * DIMS);
-                let expected = &motion[start * DIMS..(start + 88) * DIMS];
-                let worst =
-                    w.motion.iter().zip(expected).map(|(a, b)| (*a as f64 - b).abs()).fold(0.0, f64::max);
+                let worst = max_abs_diff(w.motion, &motion[start * DIMS..(start + 88) * DIMS]);
                 // The cache holds f32 features, normalised in f64: within f32 rounding of the reference.
                 assert!(worst < 1e-3, "{} window {k}: motion differs by {worst}", clip.name);
-                let expected = &sound[start * 57..(start + 88) * 57];
-                let worst =
-                    w.audio.iter().zip(expected).map(|(a, b)| (*a as f64 - b).abs()).fold(0.0, f64::max);
+                let worst = max_abs_diff(w.audio, &sound[start * 57..(start + 88) * 57]);
                 assert!(worst < 1e-5, "{} window {k}: speech features differ by {worst}", clip.name);
                 assert_eq!(w.text, None);
                 seen += 1;
@@ -348,14 +354,7 @@ fn wavlm_features_are_the_encoders_own() {
         model.encode_motion_rate(&wave.samples, audio::wavlm::encode::Layer::Last, &mut |_, _| {}).unwrap();
     assert_eq!(dataset.windows(Split::Train), 2);
     let w = dataset.window(Split::Train, 1);
-    let raw: Vec<f64> = expected.data.iter().map(|&x| x as f64).collect();
-    let normalised = dataset.stats().audio.as_ref().unwrap().normalise(&raw).unwrap();
-    let worst = w
-        .audio
-        .iter()
-        .zip(&normalised[10 * 16..98 * 16])
-        .map(|(a, b)| (*a as f64 - b).abs())
-        .fold(0.0, f64::max);
+    let worst = max_abs_diff(w.audio, &normalised_speech(&dataset, &expected.data)[10 * 16..98 * 16]);
     assert!(worst < 1e-5, "the WavLM features, normalised: off by {worst}");
     assert!(w.audio.iter().any(|&x| x != 0.0));
 

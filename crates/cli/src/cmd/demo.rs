@@ -104,6 +104,11 @@ impl Layout {
     fn dir(&self, name: &str) -> PathBuf {
         self.root.join(name)
     }
+
+    /// `<dir>/<stem>.<ext>`: one take's file in one of the folders.
+    fn take(&self, dir: &str, stem: &str, ext: &str) -> PathBuf {
+        self.dir(dir).join(format!("{stem}.{ext}"))
+    }
 }
 
 pub fn run(args: DemoArgs) -> anyhow::Result<()> {
@@ -192,12 +197,11 @@ fn render(
     steps: usize,
     seed: u64,
 ) -> anyhow::Result<()> {
-    let corpus = out.dir("corpus");
-    let wav = corpus.join(format!("{stem}.wav"));
+    let wav = out.take("corpus", stem, "wav");
     let wave = audio::load(&wav, &audio::LoadOptions::default())?;
     let speech = generator.encode_speech(&wave.samples)?;
     let transcript =
-        text::read_transcript(&corpus.join(format!("{stem}.TextGrid")), &text::ReadOptions::default())?;
+        text::read_transcript(&out.take("corpus", stem, "TextGrid"), &text::ReadOptions::default())?;
     let words = generator.align_words(&transcript, vectors, speech.frames)?;
     let own = eval::emotion::emotion_of_name(stem).context("a corpus take names its emotion")?;
     for dir in ["emotions", "generated", "reference"] {
@@ -221,11 +225,11 @@ fn render(
             text.as_bytes(),
         )?;
         if emotion == own {
-            fileio::write_atomic(&out.dir("generated").join(format!("{stem}.bvh")), text.as_bytes())?;
+            fileio::write_atomic(&out.take("generated", stem, "bvh"), text.as_bytes())?;
         }
     }
-    std::fs::copy(corpus.join(format!("{stem}.bvh")), out.dir("reference").join(format!("{stem}.bvh")))?;
-    std::fs::copy(&wav, out.dir("reference").join(format!("{stem}.wav")))?;
+    std::fs::copy(out.take("corpus", stem, "bvh"), out.take("reference", stem, "bvh"))?;
+    std::fs::copy(&wav, out.take("reference", stem, "wav"))?;
     Ok(())
 }
 
@@ -274,7 +278,7 @@ fn training_extractor(corpus: &Path, held_out: &[(String, String)]) -> anyhow::R
 
 /// `viewer.html`: the first held-out take, generated beside its reference with the speech, in one file.
 fn write_viewer_page(out: &Layout, (stem, emotion): &(String, String)) -> anyhow::Result<()> {
-    let file = |dir: &str, ext: &str| out.dir(dir).join(format!("{stem}.{ext}"));
+    let file = |dir: &str, ext: &str| out.take(dir, stem, ext);
     let (motion, reference, speech) =
         (file("generated", "bvh"), file("reference", "bvh"), file("reference", "wav"));
     let files =
@@ -310,7 +314,7 @@ fn print_summary(out: &Layout, f: &Figures, shown: &str, started: Instant) {
     ] {
         eprintln!("  {what:22} {}", path.display());
     }
-    let file = |dir: &str, ext: &str| out.dir(dir).join(format!("{shown}.{ext}")).display().to_string();
+    let file = |dir: &str, ext: &str| out.take(dir, shown, ext).display().to_string();
     eprintln!(
         "watch it: open {} in a browser, or\n  ohgesture view {} --audio {} --compare {}",
         out.root.join("viewer.html").display(),
