@@ -130,6 +130,22 @@ fn mismatched_variant_and_bad_inputs_fail_with_the_reason() {
         ohgesture(&["denoise", "--checkpoint", pt_s, "--inputs", ohg_case.to_str().unwrap(), "-o", out_s]);
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(!r.status.success() && err.contains("text") && err.contains("dsg"), "{err}");
+    // A build without the GPU network says how to get one.
+    if cfg!(not(feature = "wgpu")) {
+        let r = ohgesture(&[
+            "denoise",
+            "--checkpoint",
+            pt_s,
+            "--inputs",
+            case.to_str().unwrap(),
+            "-o",
+            out_s,
+            "--device",
+            "wgpu",
+        ]);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(!r.status.success() && err.contains("--features wgpu"), "{err}");
+    }
     assert!(!out.exists(), "no output on failure");
     let help = ok(&["denoise", "--help"]);
     assert!(help.contains("Example") && help.contains("out_uncond"), "{help}");

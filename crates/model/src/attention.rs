@@ -2,7 +2,7 @@
 //! (PEERS.md §A.5–A.6) and the transformer's multi-head self-attention.
 
 use crate::kernels::{matmul, softmax, Mat, MatMut};
-use rayon::prelude::*;
+use crate::team::for_each_chunk_mut;
 
 /// GPT-NeoX "rotate-half" rotary rotation of every `head`-wide slice of each `width`-wide token row, the
 /// token in row r having position `first_position + r`. `inv_freq` has `head / 2` entries.
@@ -41,7 +41,7 @@ pub fn rotate(x: &mut [f32], width: usize, head: usize, inv_freq: &[f32], first_
 pub fn local_attention(x: &[f32], out: &mut [f32], width: usize, head: usize, window: usize, mask: &[bool]) {
     let keys = LocalKeys { x, width, head, window, mask };
     let block = QUERY_BLOCK.div_ceil(window) * window;
-    out.par_chunks_mut(block * width).enumerate().for_each(|(bi, out_block)| {
+    for_each_chunk_mut(out, block * width, |bi, out_block| {
         let mut scores = vec![0.0f32; 2 * window];
         for (i, o_row) in out_block.chunks_exact_mut(width).enumerate() {
             for h0 in (0..width).step_by(head) {
@@ -100,12 +100,13 @@ const QUERY_BLOCK: usize = 45;
 /// `tokens × 3·width` (`[q | k | v]`), `out` `tokens × width`, `probs` `heads × tokens × tokens`. Each
 /// head is two matrix products on strided views of `qkv` (scores q·kᵀ, then probabilities·v), so the
 /// multiply-adds run in the matrix kernel: at 89 tokens about three times faster than loops over keys.
-/// The heads' scores and softmax run in parallel.
+/// The heads run in parallel.
 pub fn self_attention(qkv: &[f32], out: &mut [f32], probs: &mut [f32], width: usize, heads: usize) {
     let tokens = qkv.len() / (3 * width);
     let head = width / heads;
     let scale = (head as f32).powf(-0.5);
-    probs[..heads * tokens * tokens].par_chunks_mut(tokens * tokens).enumerate().for_each(|(h, p)| {
+    let probs = &mut probs[..heads * tokens * tokens];
+    for_each_chunk_mut(probs, tokens * tokens, |h, p| {
         let q = Mat::rows(&qkv[h * head..], tokens, head, 3 * width);
         let k_t = Mat { data: &qkv[width + h * head..], rows: head, cols: tokens, rs: 1, cs: 3 * width };
         matmul(MatMut::rows(p, tokens, tokens, tokens), q, k_t, false);
@@ -114,10 +115,17 @@ pub fn self_attention(qkv: &[f32], out: &mut [f32], probs: &mut [f32], width: us
             softmax(row);
         }
     });
-    for (h, p) in probs.chunks_exact(tokens * tokens).take(heads).enumerate() {
+    // Each head's output columns are interleaved with the others' in `out`: gather them per head first.
+    let mut per_head = vec![0.0f32; heads * tokens * head];
+    for_each_chunk_mut(&mut per_head, tokens * head, |h, o| {
+        let p = Mat::rows(&probs[h * tokens * tokens..], tokens, tokens, tokens);
         let v = Mat::rows(&qkv[2 * width + h * head..], tokens, head, 3 * width);
-        let dst = MatMut::rows(&mut out[h * head..], tokens, head, width);
-        matmul(dst, Mat::rows(p, tokens, tokens, tokens), v, false);
+        matmul(MatMut::rows(o, tokens, head, head), p, v, false);
+    });
+    for (t, row) in out.chunks_exact_mut(width).take(tokens).enumerate() {
+        for (h, dst) in row.chunks_exact_mut(head).enumerate() {
+            dst.copy_from_slice(&per_head[(h * tokens + t) * head..][..head]);
+        }
     }
 }
 

@@ -1,9 +1,10 @@
 //! The denoiser G(x_t, t, c) → x̂0 of PEERS.md §A.4, batched, without autodiff, on reused buffers.
 
 use crate::attention::{local_attention, rotary, self_attention};
-use crate::kernels::{gelu, layer_norm, matmul, silu, Mat, MatMut};
+use crate::kernels::{layer_norm, silu, Mat, MatMut};
+use crate::team;
 use crate::weights::{Linear, Weights};
-use crate::{Error, Result};
+use crate::{Error, ModelConfig, Result};
 
 /// One batch of network inputs, in the peers' layouts (C order). `B` = batch, `F` = frames.
 #[derive(Clone, Copy)]
@@ -74,59 +75,21 @@ fn grow(v: &mut Vec<f32>, n: usize) -> &mut [f32] {
 
 /// The network: weights plus the forward pass.
 pub struct Denoiser {
+    /// Packed for inference by [`Denoiser::new`]: the products read each Linear's panels, so a weight
+    /// changed here afterwards must be packed again ([`Weights::pack`]).
     pub weights: Weights,
 }
 
 impl Denoiser {
-    pub fn new(weights: Weights) -> Self {
+    /// The network for inference: packs the weights ([`Weights::pack`]).
+    pub fn new(mut weights: Weights) -> Self {
+        weights.pack();
         Self { weights }
     }
 
     /// Checks every input's length and value ranges against the configuration.
     pub fn check(&self, inp: &Inputs<'_>) -> Result<()> {
-        let c = &self.weights.config;
-        let n = &c.network;
-        let (b, f) = (inp.batch, inp.frames);
-        let expect = |name: &str, got: usize, want: usize, layout: &str| {
-            if got == want {
-                Ok(())
-            } else {
-                Err(Error::input(name, format!("{got} values, expected {want} = {layout}")))
-            }
-        };
-        if f == 0 || f % n.local_window != 0 {
-            return Err(Error::input(
-                "x",
-                format!("{f} frames is not a positive multiple of the local window {}", n.local_window),
-            ));
-        }
-        expect("x", inp.x.len(), b * n.features * f, &format!("({b}, {}, 1, {f})", n.features))?;
-        expect("t", inp.t.len(), b, &format!("({b},)"))?;
-        expect(
-            "seed",
-            inp.seed.len(),
-            b * n.features * n.seed_frames,
-            &format!("({b}, {}, 1, {})", n.features, n.seed_frames),
-        )?;
-        expect("style", inp.style.len(), b * c.styles(), &format!("({b}, {})", c.styles()))?;
-        expect("audio", inp.audio.len(), b * f * c.audio.dim, &format!("({b}, {f}, {})", c.audio.dim))?;
-        match (inp.text, c.variant.has_text()) {
-            (Some(text), true) => {
-                expect("text", text.len(), b * f * c.text.dim, &format!("({b}, {f}, {})", c.text.dim))?
-            }
-            (None, true) => {
-                return Err(Error::input("text", format!("the {} variant needs word vectors", c.variant)))
-            }
-            (Some(_), false) => return Err(Error::input("text", "the dsg variant has no text input")),
-            (None, false) => {}
-        }
-        if let Some(m) = inp.mask_local {
-            expect("mask_local", m.len(), b * f, &format!("({b}, {f})"))?;
-        }
-        if let Some(t) = inp.t.iter().find(|&&t| t < 0 || t as usize >= n.timestep_table) {
-            return Err(Error::input("t", format!("timestep {t} outside 0..{}", n.timestep_table)));
-        }
-        Ok(())
+        check_inputs(&self.weights.config, inp)
     }
 
     /// x̂0 for each sample into `out` `(B, features, 1, F)`. Samples with `uncond[b]` get the null
@@ -151,12 +114,13 @@ impl Denoiser {
         if inp.batch > 1 {
             return self.forward_split(inp, uncond, ws, out);
         }
-        self.forward_batch(inp, uncond, ws, out);
+        team::run(rayon::current_num_threads(), || self.forward_batch(inp, uncond, ws, out));
         Ok(())
     }
 
-    /// A batch as one thread task per sample: the samples share no work, so this scales without the
-    /// synchronisation of splitting every product (the guidance pair is the common batch of two).
+    /// A batch as one serial pass per sample, the samples spread over a team of threads: they share no
+    /// work, so this scales without the synchronisation of splitting every product (the guidance pair
+    /// is the common batch of two).
     fn forward_split(
         &self,
         inp: &Inputs<'_>,
@@ -164,13 +128,16 @@ impl Denoiser {
         ws: &mut Workspace,
         out: &mut [f32],
     ) -> Result<()> {
-        use rayon::prelude::*;
         ws.samples.resize_with(inp.batch, Workspace::default);
         let per_sample = out.len() / inp.batch;
-        out.par_chunks_mut(per_sample)
-            .zip(ws.samples.par_iter_mut())
-            .enumerate()
-            .for_each(|(s, (o, w))| self.forward_batch(&inp.sample(s), &uncond[s..s + 1], w, o));
+        let mut samples: Vec<_> = out.chunks_mut(per_sample).zip(ws.samples.iter_mut()).collect();
+        let threads = rayon::current_num_threads().min(inp.batch);
+        team::run(threads, || {
+            team::for_each_chunk_mut(&mut samples, 1, |s, sample| {
+                let (o, w) = &mut sample[0];
+                team::run(1, || self.forward_batch(&inp.sample(s), &uncond[s..s + 1], w, o))
+            })
+        });
         Ok(())
     }
 
@@ -289,23 +256,71 @@ impl Denoiser {
             }
         } else {
             // One key per query: softmax is 1, so attention returns the token's own value projection.
-            let mut dst = MatMut::rows(attn, rows, d, d);
-            dst.fill_rows(&l.in_proj.b[2 * d..]);
-            let v_w = Mat::rows(&l.in_proj.w[2 * d..], d, d, l.in_proj.ld);
-            matmul(dst, Mat::rows(&ws.h, rows, d, d), v_w, true);
+            l.in_proj.columns(
+                Mat::rows(&ws.h, rows, d, d),
+                MatMut::rows(attn, rows, d, d),
+                2 * d,
+                false,
+                false,
+            );
         }
         let sum = grow(&mut ws.tmp, rows * d);
         residual(sum, &ws.h[..rows * d], &l.out_proj, attn);
         layer_norm(sum, d, &l.norm1, n.layer_norm_eps);
         ws.h[..rows * d].copy_from_slice(sum);
         let ff = grow(&mut ws.ff, rows * n.ff);
-        l.linear1.apply(Mat::rows(&ws.h, rows, d, d), MatMut::rows(ff, rows, n.ff, n.ff));
-        gelu(ff);
+        l.linear1.apply_gelu(Mat::rows(&ws.h, rows, d, d), MatMut::rows(ff, rows, n.ff, n.ff));
         let sum = &mut ws.tmp[..rows * d];
         residual(sum, &ws.h[..rows * d], &l.linear2, ff);
         layer_norm(sum, d, &l.norm2, n.layer_norm_eps);
         ws.h[..rows * d].copy_from_slice(sum);
     }
+}
+
+/// [`Denoiser::check`] against a configuration (shared with the GPU network).
+pub(crate) fn check_inputs(c: &ModelConfig, inp: &Inputs<'_>) -> Result<()> {
+    let n = &c.network;
+    let (b, f) = (inp.batch, inp.frames);
+    let expect = |name: &str, got: usize, want: usize, layout: &str| {
+        if got == want {
+            Ok(())
+        } else {
+            Err(Error::input(name, format!("{got} values, expected {want} = {layout}")))
+        }
+    };
+    if f == 0 || f % n.local_window != 0 {
+        return Err(Error::input(
+            "x",
+            format!("{f} frames is not a positive multiple of the local window {}", n.local_window),
+        ));
+    }
+    expect("x", inp.x.len(), b * n.features * f, &format!("({b}, {}, 1, {f})", n.features))?;
+    expect("t", inp.t.len(), b, &format!("({b},)"))?;
+    expect(
+        "seed",
+        inp.seed.len(),
+        b * n.features * n.seed_frames,
+        &format!("({b}, {}, 1, {})", n.features, n.seed_frames),
+    )?;
+    expect("style", inp.style.len(), b * c.styles(), &format!("({b}, {})", c.styles()))?;
+    expect("audio", inp.audio.len(), b * f * c.audio.dim, &format!("({b}, {f}, {})", c.audio.dim))?;
+    match (inp.text, c.variant.has_text()) {
+        (Some(text), true) => {
+            expect("text", text.len(), b * f * c.text.dim, &format!("({b}, {f}, {})", c.text.dim))?
+        }
+        (None, true) => {
+            return Err(Error::input("text", format!("the {} variant needs word vectors", c.variant)))
+        }
+        (Some(_), false) => return Err(Error::input("text", "the dsg variant has no text input")),
+        (None, false) => {}
+    }
+    if let Some(m) = inp.mask_local {
+        expect("mask_local", m.len(), b * f, &format!("({b}, {f})"))?;
+    }
+    if let Some(t) = inp.t.iter().find(|&&t| t < 0 || t as usize >= n.timestep_table) {
+        return Err(Error::input("t", format!("timestep {t} outside 0..{}", n.timestep_table)));
+    }
+    Ok(())
 }
 
 /// `sum = x + y·W + b` (the residual branch before a LayerNorm).

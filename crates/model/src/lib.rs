@@ -3,17 +3,21 @@
 //! * [`ModelConfig`] / [`Variant`]: `config.toml`, every dimension, defaults = the published models.
 //! * [`checkpoint`]: PyTorch `.pt` (a safe unpickler of our own), safetensors, the DSG ↔ OHGesture key
 //!   map, checkpoint folders.
-//! * [`Weights`] → [`Denoiser`]: the batched CPU forward pass (the `gemm` crate for every product),
-//!   buffers reused through a [`Workspace`].
+//! * [`Weights`] → [`Denoiser`]: the batched CPU forward pass on weights packed at load time
+//!   ([`kernels`]: AVX-512 tiles, the `gemm` crate elsewhere), its threads spinning through a pass
+//!   ([`team`]), buffers reused through a [`Workspace`].
 
 pub mod attention;
 pub mod checkpoint;
 mod config;
 mod denoiser;
 mod error;
+#[cfg(feature = "wgpu")]
+pub mod gpu;
 mod init;
 mod input_arrays;
 pub mod kernels;
+pub mod team;
 mod tensor;
 mod weights;
 

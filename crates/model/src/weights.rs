@@ -4,6 +4,7 @@
 //! reads both operands row-major.
 
 use crate::checkpoint::keys;
+use crate::kernels::Panels;
 use crate::{Error, ModelConfig, Result, Tensor, TensorMap};
 
 /// `y = x·w + b` with `w` `[d_in, d_out]` row-major, rows `ld` apart.
@@ -16,6 +17,8 @@ pub struct Linear {
     pub ld: usize,
     pub w: Vec<f32>,
     pub b: Vec<f32>,
+    /// `w` packed for inference by [`Linear::pack`]; `None` where `w` changes (training).
+    pub panels: Option<Panels>,
 }
 
 /// Padding of a weight row, in f32 (one cache line).
@@ -32,7 +35,7 @@ impl Linear {
                 w[i * ld + o] = v;
             }
         }
-        Self { d_in, d_out, ld, w, b: bias.data }
+        Self { d_in, d_out, ld, w, b: bias.data, panels: None }
     }
 }
 
@@ -151,6 +154,25 @@ impl Weights {
             layers,
             output,
         })
+    }
+
+    /// Packs every Linear for inference ([`Linear::pack`]).
+    pub fn pack(&mut self) {
+        let layers = self
+            .layers
+            .iter_mut()
+            .flat_map(|l| [&mut l.in_proj, &mut l.out_proj, &mut l.linear1, &mut l.linear2]);
+        let top = [
+            &mut self.audio,
+            &mut self.time1,
+            &mut self.time2,
+            &mut self.style,
+            &mut self.seed,
+            &mut self.input,
+            &mut self.fuse,
+            &mut self.output,
+        ];
+        top.into_iter().chain(self.text.as_mut()).chain(layers).for_each(Linear::pack);
     }
 
     /// Multiply-adds of one forward pass at batch 1 over `frames` frames, ×2 = FLOPs.

@@ -158,7 +158,7 @@ mod tests {
     fn column_sums_and_linear_grad() {
         let x = [1.0, 2.0, 3.0, 4.0]; // 2×2
         let dy = [1.0, 0.0, -1.0, 0.5, 2.0, 1.0]; // 2×3
-        let mut g = Linear { d_in: 2, d_out: 3, ld: 4, w: vec![0.0; 8], b: vec![0.0; 3] };
+        let mut g = Linear { d_in: 2, d_out: 3, ld: 4, w: vec![0.0; 8], b: vec![0.0; 3], panels: None };
         linear_grad(Mat::rows(&x, 2, 2, 2), Mat::rows(&dy, 2, 3, 3), &mut g);
         // dW[i][o] = Σ_r x[r][i]·dy[r][o]
         assert_eq!(&g.w[..3], &[1.0 + 3.0 * 0.5, 3.0 * 2.0, -1.0 + 3.0]);

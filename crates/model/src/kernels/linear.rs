@@ -1,0 +1,98 @@
+//! A Linear layer's products: bias, weight (packed or in place) and an optional GELU in one pass.
+
+#[cfg(target_arch = "x86_64")]
+use super::{avx512, tiles, PANEL};
+use super::{gelu_scalar, matmul, Mat, MatMut, Panels};
+use crate::weights::Linear;
+
+impl Linear {
+    /// The weight as a `[d_in, d_out]` matrix.
+    pub fn w_mat(&self) -> Mat<'_> {
+        Mat::rows(&self.w, self.d_in, self.d_out, self.ld)
+    }
+
+    /// Packs the weight into [`Panels`] for the AVX-512 products of inference, where this CPU has them.
+    /// The panels are a copy: a `w` changed afterwards (training) must be packed again.
+    pub fn pack(&mut self) {
+        #[cfg(target_arch = "x86_64")]
+        if avx512::available() {
+            self.panels = Some(Panels::pack(self.w_mat()));
+        }
+    }
+
+    /// `dst = x·W + b` for the rows of `x`.
+    pub fn apply(&self, x: Mat<'_>, dst: MatMut<'_>) {
+        self.columns(x, dst, 0, false, false)
+    }
+
+    /// `dst += x·W + b` for the rows of `x`.
+    pub fn apply_add(&self, x: Mat<'_>, dst: MatMut<'_>) {
+        self.columns(x, dst, 0, true, false)
+    }
+
+    /// `dst = GELU(x·W + b)` (exact GELU) for the rows of `x`.
+    pub fn apply_gelu(&self, x: Mat<'_>, dst: MatMut<'_>) {
+        self.columns(x, dst, 0, false, true)
+    }
+
+    /// `dst = (accumulate ? dst : 0) + x·W[:, cols] + b[cols]`, `cols = first..first + dst.cols`, with a
+    /// GELU on top when `gelu`: one pass on AVX-512 CPUs (from the panels when packed and `first` is
+    /// on a panel), else a bias pass, the product and a GELU pass.
+    pub fn columns(&self, x: Mat<'_>, mut dst: MatMut<'_>, first: usize, accumulate: bool, gelu: bool) {
+        let cols = first..first + dst.cols;
+        assert!(cols.end <= self.d_out, "columns {cols:?} of a {}-column weight", self.d_out);
+        let w = self.w_mat();
+        let w = Mat { data: &w.data[first..], cols: dst.cols, ..w };
+        #[cfg(target_arch = "x86_64")]
+        if dst.cs == 1 && avx512::available() {
+            use avx512::{Ops, Right};
+            let ops = Ops { accumulate, bias: Some(&self.b[cols]), gelu };
+            let right =
+                match self.panels.as_ref().filter(|p| first.is_multiple_of(PANEL) && p.rows == self.d_in) {
+                    Some(panels) => Right::packed(panels, first / PANEL),
+                    None => Right::in_place(w),
+                };
+            return tiles(dst, x, w.cols, right, ops);
+        }
+        if accumulate {
+            dst.add_rows(&self.b[cols]);
+        } else {
+            dst.fill_rows(&self.b[cols]);
+        }
+        if gelu {
+            let mut product = vec![0.0; dst.rows * dst.cols];
+            let n = dst.cols;
+            matmul(MatMut::rows(&mut product, dst.rows, n, n), x, w, false);
+            for (r, row) in product.chunks_exact(n).enumerate() {
+                for (c, v) in row.iter().enumerate() {
+                    let d = &mut dst.data[r * dst.rs + c * dst.cs];
+                    *d = gelu_scalar(*d + v);
+                }
+            }
+        } else {
+            matmul(dst, x, w, true);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn strided_matmul_matches_naive() {
+        // a: 3×2 stored transposed (column-major), b: 2×4 row-major, dst accumulates onto a bias.
+        let a_t = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]; // a = [[1,4],[2,5],[3,6]]
+        let b = [1.0, 0.0, -1.0, 2.0, 0.5, 1.0, 1.0, 0.0];
+        let lin =
+            Linear { d_in: 2, d_out: 4, ld: 4, w: b.to_vec(), b: vec![10.0, 20.0, 30.0, 40.0], panels: None };
+        let mut out = vec![0.0; 12];
+        lin.apply(Mat { data: &a_t, rows: 3, cols: 2, rs: 1, cs: 3 }, MatMut::rows(&mut out, 3, 4, 4));
+        for r in 0..3 {
+            for c in 0..4 {
+                let want = lin.b[c] + a_t[r] * b[c] + a_t[3 + r] * b[4 + c];
+                assert!((out[r * 4 + c] - want).abs() < 1e-6, "({r},{c}) {} vs {want}", out[r * 4 + c]);
+            }
+        }
+    }
+}
