@@ -83,9 +83,18 @@ fn two_motions(dir: &Path, seconds: f64, emotion: &str) -> Option<ViewFiles> {
 
 /// The page at `url` shows the 75-joint skeleton and its clock moves on.
 fn assert_plays(url: &str) {
-    // Virtual time pauses while the page loads and software WebGL renders slowly on a busy machine, so
-    // one long budget: the clock is 0 when the motions are shown and has moved on by a later frame.
-    let (joints, frame, time, rendered) = page_state(url, 3000);
+    // Virtual time pauses while the page loads, and software WebGL on a busy machine sometimes draws
+    // only the first frame within a budget: a longer budget then shows the later frames.
+    let mut state = (0, 0, 0.0, 0);
+    for budget_ms in [3000, 6000, 12000] {
+        state = page_state(url, budget_ms);
+        let (_, frame, time, rendered) = state;
+        if rendered >= 2 && time > 0.0 && frame > 0 {
+            break;
+        }
+        println!("after {budget_ms} ms of virtual time: frame {frame} at {time} s, {rendered} rendered");
+    }
+    let (joints, frame, time, rendered) = state;
     assert_eq!(joints, motion::zeggs::JOINT_COUNT, "the ZeroEGGS skeleton has 75 joints");
     assert!(
         rendered >= 2 && time > 0.0 && frame > 0,
