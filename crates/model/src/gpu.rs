@@ -168,7 +168,7 @@ impl GpuDenoiser {
         }
         let y = self.output.apply(h.narrow(1, 1, f)).swap_dims(1, 2); // [B, features, F]
         y.into_data()
-            .into_vec::<f32>()
+            .try_into_vec::<f32>()
             .map_err(|e| Error::input("gpu", format!("reading the output back: {e:?}")))
     }
 

@@ -6,6 +6,7 @@
 //! * [`Weights`] → [`Denoiser`]: the batched CPU forward pass on weights packed at load time
 //!   ([`kernels`]: AVX-512 tiles, the `gemm` crate elsewhere), its threads spinning through a pass
 //!   ([`team`]), buffers reused through a [`Workspace`].
+//! * `gpu` (cargo feature `wgpu`): the same network in burn tensor operations on a wgpu adapter.
 
 pub mod attention;
 pub mod checkpoint;
