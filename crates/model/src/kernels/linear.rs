@@ -95,4 +95,31 @@ mod tests {
             }
         }
     }
+
+    /// A column-major destination takes the path of CPUs without AVX-512: bias pass, `gemm`, GELU pass.
+    #[test]
+    fn columns_into_a_strided_destination_add_bias_and_gelu() {
+        let (rows, k, n, first) = (5, 3, 7, 2);
+        let w: Vec<f32> = (0..k * 9).map(|i| ((i * 37) % 11) as f32 * 0.1 - 0.5).collect();
+        let lin =
+            Linear { d_in: k, d_out: 9, ld: 9, w, b: (0..9).map(|i| i as f32 * 0.1).collect(), panels: None };
+        let x: Vec<f32> = (0..rows * k).map(|i| ((i * 13) % 7) as f32 * 0.2 - 0.6).collect();
+        let start: Vec<f32> = (0..rows * n).map(|i| i as f32 * 0.01).collect();
+        for (accumulate, gelu) in [(false, true), (true, false)] {
+            let mut out = start.clone();
+            let dst = MatMut { data: &mut out, rows, cols: n, rs: 1, cs: rows };
+            lin.columns(Mat::rows(&x, rows, k, k), dst, first, accumulate, gelu);
+            for r in 0..rows {
+                for c in 0..n {
+                    let j = first + c;
+                    let dot: f32 = (0..k).map(|q| x[r * k + q] * lin.w[q * 9 + j]).sum();
+                    let base = if accumulate { start[c * rows + r] } else { 0.0 };
+                    let y = base + dot + lin.b[j];
+                    let want = if gelu { gelu_scalar(y) } else { y };
+                    let got = out[c * rows + r];
+                    assert!((got - want).abs() < 1e-5, "({r},{c}) {got} vs {want}");
+                }
+            }
+        }
+    }
 }
