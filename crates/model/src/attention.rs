@@ -68,29 +68,34 @@ impl LocalKeys<'_> {
     /// Query `q` of the head starting at channel `h0` into `o`; `scores` has 2·window slots.
     fn query(&self, q: usize, h0: usize, o: &mut [f32], scores: &mut [f32]) {
         let scale = (self.head as f32).powf(-0.5);
-        let window = self.window;
-        let w = q / window;
         let qv = self.row(q, h0);
-        // Slot j < window: the previous window (padding for w = 0); else the current window.
-        let key_of = |slot: usize| (w * window + slot).checked_sub(window);
         for (slot, s) in scores.iter_mut().enumerate() {
-            *s = match key_of(slot) {
-                Some(k) if k <= q && self.mask[k] => {
-                    qv.iter().zip(self.row(k, h0)).map(|(a, b)| a * b).sum::<f32>() * scale
-                }
-                _ => -f32::MAX,
+            *s = match visible_local_key(q, slot, self.window, self.mask) {
+                Some(k) => qv.iter().zip(self.row(k, h0)).map(|(a, b)| a * b).sum::<f32>() * scale,
+                None => -f32::MAX,
             };
         }
         softmax(scores);
         o.fill(0.0);
         for (slot, &p) in scores.iter().enumerate() {
-            match key_of(slot) {
+            match local_key(q, slot, self.window) {
                 _ if p == 0.0 => {}
                 Some(k) => o.iter_mut().zip(self.row(k, h0)).for_each(|(o, v)| *o += p * v),
                 None => o.iter_mut().for_each(|o| *o -= p),
             }
         }
     }
+}
+
+/// The key frame in slot `slot` (0..2·window) of query frame `q`: slots below `window` are the previous
+/// window (`None`, padding, for window 0), the others the current window.
+fn local_key(q: usize, slot: usize, window: usize) -> Option<usize> {
+    (q / window * window + slot).checked_sub(window)
+}
+
+/// [`local_key`] where query `q` may attend to it: a frame, not after `q`, kept by `mask` (per frame).
+pub(crate) fn visible_local_key(q: usize, slot: usize, window: usize, mask: &[bool]) -> Option<usize> {
+    local_key(q, slot, window).filter(|&k| k <= q && mask[k])
 }
 
 /// Query rows per parallel task of the local attention.

@@ -7,6 +7,7 @@
 //!
 //! [`Denoiser`]: crate::Denoiser
 
+use crate::attention::visible_local_key;
 use crate::denoiser::check_inputs;
 use crate::weights::{LayerNorm, Linear, Weights};
 use crate::{Error, Inputs, ModelConfig, Result};
@@ -29,9 +30,7 @@ impl GpuLinear {
     /// `x·W + b` over the last axis of a rank-3 `x`.
     fn apply(&self, x: Tensor<3>) -> Tensor<3> {
         let [b, n, k] = x.dims();
-        let y = x.reshape([b * n, k]).matmul(self.w.clone()) + self.b.clone().unsqueeze::<2>();
-        let d_out = self.b.dims()[0];
-        y.reshape([b, n, d_out])
+        self.apply2(x.reshape([b * n, k])).reshape([b, n, self.b.dims()[0]])
     }
 
     /// `x·W + b` of a rank-2 `x`.
@@ -231,15 +230,12 @@ impl GpuDenoiser {
     /// 1 where query frame p may see key slot j (j < w: the previous window), else 0: `(B, W, w, 2w)`.
     fn local_keys_allowed(&self, b: usize, f: usize, mask: Option<&[bool]>) -> Vec<f32> {
         let w = self.config.network.local_window;
-        let mut allowed = vec![0.0f32; b * f * 2 * w];
+        let all = vec![true; f];
+        let mut allowed = Vec::with_capacity(b * f * 2 * w);
         for s in 0..b {
+            let keep = mask.map_or(&all[..], |m| &m[s * f..(s + 1) * f]);
             for q in 0..f {
-                let first = (q / w * w) as isize - w as isize;
-                for j in 0..2 * w {
-                    let k = first + j as isize;
-                    let keep = k >= 0 && k as usize <= q && mask.is_none_or(|m| m[s * f + k as usize]);
-                    allowed[(s * f + q) * 2 * w + j] = if keep { 1.0 } else { 0.0 };
-                }
+                allowed.extend((0..2 * w).map(|j| visible_local_key(q, j, w, keep).map_or(0.0, |_| 1.0)));
             }
         }
         allowed

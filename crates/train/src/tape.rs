@@ -207,10 +207,7 @@ impl Tape {
                 .for_each(|((o, qkv), p)| self_attention(qkv, o, p, d, n.heads));
         } else {
             // One key per query: the attention returns the token's own value projection.
-            let mut dst = MatMut::rows(attn, rows, d, d);
-            dst.fill_rows(&lw.in_proj.b[2 * d..]);
-            let v_w = Mat::rows(&lw.in_proj.w[2 * d..], d, d, lw.in_proj.ld);
-            model::kernels::matmul(dst, Mat::rows(h, rows, d, d), v_w, true);
+            lw.in_proj.columns(Mat::rows(h, rows, d, d), MatMut::rows(attn, rows, d, d), 2 * d, false, false);
         }
         let sum = grow(&mut self.sum, rows * d);
         residual(sum, h, &lw.out_proj, attn);

@@ -69,7 +69,6 @@ pub fn matmul(dst: MatMut<'_>, a: Mat<'_>, right: Right<'_>, ops: Ops<'_>, paral
         let (first_row, panel) = (task / panels * TASK_ROWS, task % panels);
         let col = panel * PANEL;
         let width = PANEL.min(cols - col);
-        let masks = masks(width);
         let mut r = first_row;
         while r < rows.min(first_row + TASK_ROWS) {
             let mr = MR.min(rows - r);
@@ -87,7 +86,6 @@ pub fn matmul(dst: MatMut<'_>, a: Mat<'_>, right: Right<'_>, ops: Ops<'_>, paral
                     c: c.get().add(r * dst.rs + col),
                     c_rs: dst.rs,
                     cols: width,
-                    masks,
                     accumulate: ops.accumulate,
                     bias: ops.bias.map_or(std::ptr::null(), |b| b.as_ptr().add(col)),
                     gelu: ops.gelu,
@@ -120,9 +118,8 @@ struct Tile {
     b_rs: usize,
     c: *mut f32,
     c_rs: usize,
-    /// Columns of the tile (those the masks select).
+    /// Columns of the tile (1..=PANEL; the lanes past them are masked).
     cols: usize,
-    masks: [u16; 2],
     accumulate: bool,
     /// The bias at the tile's first column, or null.
     bias: *const f32,
@@ -152,7 +149,7 @@ impl Tile {
 
     #[target_feature(enable = "avx512f")]
     unsafe fn kernel<const M: usize>(&self) {
-        let [m0, m1] = self.masks;
+        let [m0, m1] = masks(self.cols);
         let mut acc = [[_mm512_setzero_ps(); 2]; M];
         if self.accumulate {
             for (r, acc) in acc.iter_mut().enumerate() {

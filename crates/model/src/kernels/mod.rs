@@ -10,7 +10,7 @@ mod gemm;
 mod linear;
 mod panels;
 
-pub use elementwise::{erf, exp_nonpositive, gelu, gelu_scalar, layer_norm, silu, softmax};
+pub use elementwise::{erf, gelu, gelu_scalar, layer_norm, silu, softmax};
 pub use panels::{Panels, PANEL};
 
 /// A strided read-only matrix: element (r, c) is `data[r·rs + c·cs]`.
