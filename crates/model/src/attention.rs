@@ -1,7 +1,7 @@
 //! The position-dependent parts of the network: the rotary rotation, the causal local attention
 //! (PEERS.md §A.5–A.6) and the transformer's multi-head self-attention.
 
-use crate::kernels::{matmul, softmax, Mat, MatMut};
+use crate::kernels::{dot, matmul, softmax, softmax_lanes, vectorised, Mat, MatMut};
 use crate::team::for_each_chunk_mut;
 
 /// GPT-NeoX "rotate-half" rotary rotation of every `head`-wide slice of each `width`-wide token row, the
@@ -43,21 +43,24 @@ pub fn local_attention(x: &[f32], out: &mut [f32], width: usize, head: usize, wi
     let block = QUERY_BLOCK.div_ceil(window) * window;
     for_each_chunk_mut(out, block * width, |bi, out_block| {
         let mut scores = vec![0.0f32; 2 * window];
-        for (i, o_row) in out_block.chunks_exact_mut(width).enumerate() {
-            for h0 in (0..width).step_by(head) {
-                keys.query(bi * block + i, h0, &mut o_row[h0..h0 + head], &mut scores);
+        vectorised(|| {
+            for (i, o_row) in out_block.chunks_exact_mut(width).enumerate() {
+                for h0 in (0..width).step_by(head) {
+                    keys.query(bi * block + i, h0, &mut o_row[h0..h0 + head], &mut scores);
+                }
             }
-        }
+        })
     });
 }
 
-/// The shared q = k = v tokens of [`local_attention`].
-struct LocalKeys<'a> {
-    x: &'a [f32],
-    width: usize,
-    head: usize,
-    window: usize,
-    mask: &'a [bool],
+/// The shared q = k = v tokens of [`local_attention`] (`frames × width` rows), one query at a time.
+pub struct LocalKeys<'a> {
+    pub x: &'a [f32],
+    pub width: usize,
+    pub head: usize,
+    pub window: usize,
+    /// One flag per frame, true = keep.
+    pub mask: &'a [bool],
 }
 
 impl LocalKeys<'_> {
@@ -65,17 +68,20 @@ impl LocalKeys<'_> {
         &self.x[k * self.width + h0..k * self.width + h0 + self.head]
     }
 
-    /// Query `q` of the head starting at channel `h0` into `o`; `scores` has 2·window slots.
-    fn query(&self, q: usize, h0: usize, o: &mut [f32], scores: &mut [f32]) {
+    /// Query `q` of the head starting at channel `h0` into `o`, leaving its probabilities in `scores`
+    /// (2·window slots: the previous window, then the current one). Inlined, so that it is vectorised
+    /// inside its caller's [`vectorised`].
+    #[inline(always)]
+    pub fn query(&self, q: usize, h0: usize, o: &mut [f32], scores: &mut [f32]) {
         let scale = (self.head as f32).powf(-0.5);
         let qv = self.row(q, h0);
         for (slot, s) in scores.iter_mut().enumerate() {
             *s = match visible_local_key(q, slot, self.window, self.mask) {
-                Some(k) => qv.iter().zip(self.row(k, h0)).map(|(a, b)| a * b).sum::<f32>() * scale,
+                Some(k) => dot(qv, self.row(k, h0)) * scale,
                 None => -f32::MAX,
             };
         }
-        softmax(scores);
+        softmax_lanes(scores);
         o.fill(0.0);
         for (slot, &p) in scores.iter().enumerate() {
             match local_key(q, slot, self.window) {

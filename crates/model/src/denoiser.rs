@@ -266,13 +266,13 @@ impl Denoiser {
         }
         let sum = grow(&mut ws.tmp, rows * d);
         residual(sum, &ws.h[..rows * d], &l.out_proj, attn);
-        layer_norm(sum, d, &l.norm1, n.layer_norm_eps);
+        layer_norm(sum, d, &l.norm1.gamma, &l.norm1.beta, n.layer_norm_eps);
         ws.h[..rows * d].copy_from_slice(sum);
         let ff = grow(&mut ws.ff, rows * n.ff);
         l.linear1.apply_gelu(Mat::rows(&ws.h, rows, d, d), MatMut::rows(ff, rows, n.ff, n.ff));
         let sum = &mut ws.tmp[..rows * d];
         residual(sum, &ws.h[..rows * d], &l.linear2, ff);
-        layer_norm(sum, d, &l.norm2, n.layer_norm_eps);
+        layer_norm(sum, d, &l.norm2.gamma, &l.norm2.beta, n.layer_norm_eps);
         ws.h[..rows * d].copy_from_slice(sum);
     }
 }

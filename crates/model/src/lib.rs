@@ -4,8 +4,8 @@
 //! * [`checkpoint`]: PyTorch `.pt` (a safe unpickler of our own), safetensors, the DSG ↔ OHGesture key
 //!   map, checkpoint folders.
 //! * [`Weights`] → [`Denoiser`]: the batched CPU forward pass on weights packed at load time
-//!   ([`kernels`]: AVX-512 tiles, the `gemm` crate elsewhere), its threads spinning through a pass
-//!   ([`team`]), buffers reused through a [`Workspace`].
+//!   (the [`kernels`] crate: AVX-512 or AVX2 tiles, the `gemm` crate elsewhere), its threads spinning
+//!   through a pass ([`team`]), buffers reused through a [`Workspace`].
 //! * `gpu` (cargo feature `wgpu`): the same network in burn tensor operations on a wgpu adapter.
 
 pub mod attention;
@@ -17,10 +17,13 @@ mod error;
 pub mod gpu;
 mod init;
 mod input_arrays;
-pub mod kernels;
-pub mod team;
+mod linear;
 mod tensor;
 mod weights;
+
+/// The CPU kernels, re-exported for the crates that build on the network (the training tape).
+pub use kernels;
+pub use kernels::team;
 
 pub use checkpoint::Checkpoint;
 pub use config::{Audio, ModelConfig, Network, Text, Variant, EMOTIONS};

@@ -1,10 +1,11 @@
 //! The attentions of the denoiser with their probabilities saved, their backward passes, and the transpose
 //! of the rotary rotation. One call handles one sample; callers run samples in parallel.
 //!
-//! Forward arithmetic follows `model::attention` operation for operation, so the tape reproduces
-//! `Denoiser::forward`.
+//! Forward arithmetic is `model::attention`'s (the local attention calls its query; self-attention
+//! follows it operation for operation), so the tape reproduces `Denoiser::forward`.
 
-use model::kernels::{matmul, softmax, Mat, MatMut};
+use model::attention::LocalKeys;
+use model::kernels::{matmul, vectorised, Mat, MatMut};
 
 pub use model::attention::rotate;
 
@@ -29,36 +30,22 @@ impl Local {
         (w * self.window + slot).checked_sub(self.window).filter(|&k| k <= q)
     }
 
-    /// Forward: `out` (frames × width) and the probabilities `probs` (frames × heads × slots).
+    /// Forward: `out` (frames × width) and the probabilities `probs` (frames × heads × slots), through
+    /// the network's own query ([`model::attention::LocalKeys`]) with every key kept.
     pub fn forward(&self, x: &[f32], out: &mut [f32], probs: &mut [f32]) {
         let (width, head) = (self.width, self.head);
-        let scale = (head as f32).powf(-0.5);
         let heads = width / head;
         let slots = self.slots();
-        for (q, o_row) in out.chunks_exact_mut(width).enumerate() {
-            for hi in 0..heads {
-                let h0 = hi * head;
-                let qv = &x[q * width + h0..][..head];
-                let p = &mut probs[(q * heads + hi) * slots..][..slots];
-                for (slot, s) in p.iter_mut().enumerate() {
-                    *s = match self.key(q, slot) {
-                        Some(k) => {
-                            qv.iter().zip(&x[k * width + h0..][..head]).map(|(a, b)| a * b).sum::<f32>()
-                                * scale
-                        }
-                        None => -f32::MAX,
-                    };
-                }
-                softmax(p);
-                let o = &mut o_row[h0..h0 + head];
-                o.fill(0.0);
-                for (slot, &pv) in p.iter().enumerate() {
-                    if let (Some(k), true) = (self.key(q, slot), pv != 0.0) {
-                        o.iter_mut().zip(&x[k * width + h0..][..head]).for_each(|(o, v)| *o += pv * v);
-                    }
+        let mask = vec![true; x.len() / width];
+        let keys = LocalKeys { x, width, head, window: self.window, mask: &mask };
+        vectorised(|| {
+            for (q, o_row) in out.chunks_exact_mut(width).enumerate() {
+                for hi in 0..heads {
+                    let p = &mut probs[(q * heads + hi) * slots..][..slots];
+                    keys.query(q, hi * head, &mut o_row[hi * head..][..head], p);
                 }
             }
-        }
+        })
     }
 
     /// Backward: `dx` (overwritten) from `dout`, the forward input `x` and its `probs`. Since q = k = v,

@@ -4,7 +4,7 @@
 //! Matrices are row-major `rows × width` slices unless a [`Mat`] view says otherwise. Every reduction runs
 //! in a fixed order, so that results do not depend on the number of threads.
 
-use model::kernels::{erf, matmul, Mat, MatMut};
+use model::kernels::{erf, matmul, row_moments, Mat, MatMut};
 use model::{LayerNorm, Linear};
 
 /// Grows `v` to at least `n` elements and returns its first `n`.
@@ -52,7 +52,7 @@ pub fn add_column_sums(sums: &mut [f32], m: Mat<'_>) {
 }
 
 /// LayerNorm of each `width`-wide row of `x` into `out`, saving `x̂ = (x − mean)·rstd` and `rstd` for the
-/// backward pass. Same arithmetic, in the same order, as `model::kernels::layer_norm`.
+/// backward pass. Same arithmetic, in the same order, as `kernels::layer_norm`.
 pub fn layer_norm_saved(
     x: &[f32],
     width: usize,
@@ -64,8 +64,7 @@ pub fn layer_norm_saved(
 ) {
     let rows = x.chunks_exact(width).zip(xhat.chunks_exact_mut(width)).zip(out.chunks_exact_mut(width));
     for (((row, xh), o), r) in rows.zip(rstd.iter_mut()) {
-        let mean = row.iter().sum::<f32>() / width as f32;
-        let var = row.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / width as f32;
+        let (mean, var) = row_moments(row);
         let inv = 1.0 / (var + eps).sqrt();
         *r = inv;
         for ((((v, xh), o), g), b) in

@@ -1,12 +1,12 @@
-//! Weights packed once into the column panels that the AVX-512 tiles stream.
+//! Weights packed once into the column panels that the product tiles stream.
 
-use super::Mat;
+use crate::Mat;
 
-/// Columns per packed panel: the width of one AVX-512 tile.
+/// Columns per packed panel: one AVX-512 tile, two AVX2 tiles side by side.
 pub const PANEL: usize = 32;
 
 /// A `rows × cols` matrix as ⌈cols / PANEL⌉ contiguous panels, each `rows × PANEL` row-major with zeros
-/// past `cols`, starting on a 64-byte boundary: the layout in which the AVX-512 tiles stream a weight.
+/// past `cols`, starting on a 64-byte boundary: the layout in which the tiles stream a weight.
 #[derive(Debug)]
 pub struct Panels {
     pub rows: usize,

@@ -1,8 +1,6 @@
 //! A Linear layer's products: bias, weight (packed or in place) and an optional GELU in one pass.
 
-#[cfg(target_arch = "x86_64")]
-use super::{avx512, tiles, PANEL};
-use super::{gelu_scalar, matmul, Mat, MatMut, Panels};
+use crate::kernels::{product, Isa, Mat, MatMut, Ops, Panels, Weight, PANEL};
 use crate::weights::Linear;
 
 impl Linear {
@@ -11,11 +9,11 @@ impl Linear {
         Mat::rows(&self.w, self.d_in, self.d_out, self.ld)
     }
 
-    /// Packs the weight into [`Panels`] for the AVX-512 products of inference, where this CPU has them.
-    /// The panels are a copy: a `w` changed afterwards (training) must be packed again.
+    /// Packs the weight into [`Panels`] for the tiled products of inference, where this process's
+    /// kernels have tiles ([`Isa::has_tiles`]). The panels are a copy: a `w` changed afterwards
+    /// (training) must be packed again.
     pub fn pack(&mut self) {
-        #[cfg(target_arch = "x86_64")]
-        if avx512::available() {
+        if Isa::current().has_tiles() {
             self.panels = Some(Panels::pack(self.w_mat()));
         }
     }
@@ -36,48 +34,22 @@ impl Linear {
     }
 
     /// `dst = (accumulate ? dst : 0) + x·W[:, cols] + b[cols]`, `cols = first..first + dst.cols`, with a
-    /// GELU on top when `gelu`: one pass on AVX-512 CPUs (from the panels when packed and `first` is
-    /// on a panel), else a bias pass, the product and a GELU pass.
-    pub fn columns(&self, x: Mat<'_>, mut dst: MatMut<'_>, first: usize, accumulate: bool, gelu: bool) {
+    /// GELU on top when `gelu` ([`product`]: from the panels when packed and `first` is on a panel).
+    pub fn columns(&self, x: Mat<'_>, dst: MatMut<'_>, first: usize, accumulate: bool, gelu: bool) {
         let cols = first..first + dst.cols;
         assert!(cols.end <= self.d_out, "columns {cols:?} of a {}-column weight", self.d_out);
         let w = self.w_mat();
-        let w = Mat { data: &w.data[first..], cols: dst.cols, ..w };
-        #[cfg(target_arch = "x86_64")]
-        if dst.cs == 1 && avx512::available() {
-            use avx512::{Ops, Right};
-            let ops = Ops { accumulate, bias: Some(&self.b[cols]), gelu };
-            let right =
-                match self.panels.as_ref().filter(|p| first.is_multiple_of(PANEL) && p.rows == self.d_in) {
-                    Some(panels) => Right::packed(panels, first / PANEL),
-                    None => Right::in_place(w),
-                };
-            return tiles(dst, x, w.cols, right, ops);
-        }
-        if accumulate {
-            dst.add_rows(&self.b[cols]);
-        } else {
-            dst.fill_rows(&self.b[cols]);
-        }
-        if gelu {
-            let mut product = vec![0.0; dst.rows * dst.cols];
-            let n = dst.cols;
-            matmul(MatMut::rows(&mut product, dst.rows, n, n), x, w, false);
-            for (r, row) in product.chunks_exact(n).enumerate() {
-                for (c, v) in row.iter().enumerate() {
-                    let d = &mut dst.data[r * dst.rs + c * dst.cs];
-                    *d = gelu_scalar(*d + v);
-                }
-            }
-        } else {
-            matmul(dst, x, w, true);
-        }
+        let mat = Mat { data: &w.data[first..], cols: dst.cols, ..w };
+        let packed = self.panels.as_ref().filter(|_| first.is_multiple_of(PANEL)).map(|p| (p, first / PANEL));
+        let ops = Ops { accumulate, bias: Some(&self.b[cols]), gelu };
+        product(dst, x, Weight { mat, packed }, ops)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kernels::gelu_scalar;
 
     #[test]
     fn strided_matmul_matches_naive() {
@@ -96,7 +68,7 @@ mod tests {
         }
     }
 
-    /// A column-major destination takes the path of CPUs without AVX-512: bias pass, `gemm`, GELU pass.
+    /// A column-major destination takes the portable path: bias pass, `gemm`, GELU pass.
     #[test]
     fn columns_into_a_strided_destination_add_bias_and_gelu() {
         let (rows, k, n, first) = (5, 3, 7, 2);
