@@ -5,7 +5,7 @@
 //! * [`spectral`]: librosa-exact STFT, Slaney mel filterbank, `power_to_db` and MFCC (f64).
 //! * [`onset`]: librosa's `onset_strength` and `onset_detect` (for beat-consistency metrics).
 //! * [`acoustic`]: cheap per-frame features (log-mel, MFCC, energy, pitch, onsets) for live use.
-//! * [`wavlm`]: WavLM-Large in plain Rust (gemm), with the peers' windowing.
+//! * [`wavlm`]: WavLM-Large in plain Rust on the shared CPU kernels, with the peers' windowing.
 
 pub mod acoustic;
 mod decode;

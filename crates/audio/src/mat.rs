@@ -15,4 +15,14 @@ impl Mat {
     pub fn row(&self, r: usize) -> &[f32] {
         &self.data[r * self.cols..(r + 1) * self.cols]
     }
+
+    /// The matrix as a row-major view for the CPU kernels.
+    pub fn view(&self) -> kernels::Mat<'_> {
+        kernels::Mat::rows(&self.data, self.rows, self.cols, self.cols)
+    }
+
+    /// The matrix as a mutable row-major view for the CPU kernels.
+    pub fn view_mut(&mut self) -> kernels::MatMut<'_> {
+        kernels::MatMut::rows(&mut self.data, self.rows, self.cols, self.cols)
+    }
 }

@@ -1,8 +1,6 @@
 //! Element-wise and row-wise kernels: LayerNorm, erf and GELU, SiLU, exp and softmax, and the lane-wise
 //! sums they share.
 
-use crate::Isa;
-
 /// Rows per parallel task of [`layer_norm`].
 const NORM_ROWS: usize = 16;
 
@@ -15,17 +13,19 @@ const LANES: usize = 16;
 /// [`row_moments`], rows in parallel (`team::for_each`).
 pub fn layer_norm(x: &mut [f32], width: usize, gamma: &[f32], beta: &[f32], eps: f32) {
     assert!(gamma.len() == width && beta.len() == width, "LayerNorm of width {width}");
-    crate::team::for_each_chunk_mut(x, NORM_ROWS * width, |_, rows| {
-        vectorised(|| {
-            for row in rows.chunks_exact_mut(width) {
-                let (mean, var) = row_moments(row);
-                let inv = 1.0 / (var + eps).sqrt();
-                for ((v, g), b) in row.iter_mut().zip(gamma).zip(beta) {
-                    *v = (*v - mean) * inv * g + b;
-                }
+    crate::team::for_each_chunk_mut(x, NORM_ROWS * width, |_, rows| layer_norm_rows(rows, gamma, beta, eps))
+}
+
+vectorised_fn! {
+    fn layer_norm_rows(x: &mut [f32], gamma: &[f32], beta: &[f32], eps: f32) {
+        for row in x.chunks_exact_mut(gamma.len()) {
+            let (mean, var) = row_moments(row);
+            let inv = 1.0 / (var + eps).sqrt();
+            for ((v, g), b) in row.iter_mut().zip(gamma).zip(beta) {
+                *v = (*v - mean) * inv * g + b;
             }
-        })
-    })
+        }
+    }
 }
 
 /// Mean and (biased) variance of `row`, two-pass, each sum in [`sum_lanes`]'s order.
@@ -75,36 +75,9 @@ fn reduce(mut lanes: [f32; LANES]) -> f32 {
     lanes[0]
 }
 
-/// Runs `f` compiled for the widest instruction set of this process ([`Isa::current`]), so that the
-/// loops in it (which must be inlined into it: `#[inline(always)]` helpers) are vectorised for it.
-#[inline(always)]
-pub fn vectorised<R>(f: impl FnOnce() -> R) -> R {
-    match Isa::current() {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: `Isa::current` only names an instruction set this CPU has.
-        Isa::Avx512 => unsafe { on_avx512(f) },
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: as above.
-        Isa::Avx2 => unsafe { on_avx2(f) },
-        _ => f(),
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn on_avx512<R>(f: impl FnOnce() -> R) -> R {
-    f()
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn on_avx2<R>(f: impl FnOnce() -> R) -> R {
-    f()
-}
-
 /// erf for f32: the rational approximation of Eigen (`generic_fast_erf_float`), exact to a few ulp,
 /// branch-free so that it vectorises.
-#[inline]
+#[inline(always)]
 pub fn erf(x: f32) -> f32 {
     let x = x.clamp(-4.0, 4.0);
     let x2 = x * x;
@@ -122,16 +95,20 @@ pub fn erf(x: f32) -> f32 {
 }
 
 /// Exact (erf) GELU: `x·(1 + erf(x/√2))/2`.
-#[inline]
+#[inline(always)]
 pub fn gelu_scalar(x: f32) -> f32 {
     0.5 * x * (1.0 + erf(x * std::f32::consts::FRAC_1_SQRT_2))
 }
 
 /// [`gelu_scalar`] in place, in parallel blocks (`team::for_each`).
 pub fn gelu(x: &mut [f32]) {
-    crate::team::for_each_chunk_mut(x, 1 << 14, |_, block| {
-        vectorised(|| block.iter_mut().for_each(|v| *v = gelu_scalar(*v)))
-    })
+    crate::team::for_each_chunk_mut(x, 1 << 14, |_, block| gelu_block(block))
+}
+
+vectorised_fn! {
+    fn gelu_block(x: &mut [f32]) {
+        x.iter_mut().for_each(|v| *v = gelu_scalar(*v))
+    }
 }
 
 /// SiLU in place: `x·σ(x)`.
@@ -144,7 +121,7 @@ pub fn silu(x: &mut [f32]) {
 /// e^x for x ≤ 0 (Cephes `expf`: a degree-5 polynomial on x − n·ln 2, times 2^n), within 2 ulp of
 /// `f32::exp`, and exactly 0 below −87.3 where e^x is no longer a normal f32. Branch-free and free of
 /// library calls, so that loops over it vectorise.
-#[inline]
+#[inline(always)]
 pub fn exp_nonpositive(x: f32) -> f32 {
     // Adding and subtracting 1.5·2²³ rounds to the nearest integer (|v| < 2²²), without `floorf`.
     const ROUND: f32 = 12_582_912.0;
@@ -163,13 +140,15 @@ pub fn exp_nonpositive(x: f32) -> f32 {
     }
 }
 
-/// Softmax of a row in place: the max, the exponentials through [`exp_nonpositive`], their sum in
-/// [`sum_lanes`]'s order.
-pub fn softmax(row: &mut [f32]) {
-    vectorised(|| softmax_lanes(row))
+vectorised_fn! {
+    /// Softmax of a row in place: the max, the exponentials through [`exp_nonpositive`], their sum in
+    /// [`sum_lanes`]'s order.
+    pub fn softmax(row: &mut [f32]) {
+        softmax_lanes(row)
+    }
 }
 
-/// [`softmax`] for callers already inside [`vectorised`].
+/// [`softmax`] for the body of a [`vectorised_fn`].
 #[inline(always)]
 pub fn softmax_lanes(row: &mut [f32]) {
     let mut lanes = [f32::NEG_INFINITY; LANES];

@@ -4,26 +4,30 @@
 //! Every kernel exists for three instruction sets ([`Isa`]): AVX-512F, AVX2 with FMA, and portable code.
 //! The best one this CPU has is chosen once per process; `OHGESTURE_KERNELS=avx512|avx2|portable` forces
 //! one, so that every path can be tested on any machine that has it. Products run in register tiles on
-//! the two x86 paths ([`tiles`]: 12 × 32 outputs on AVX-512, 6 × 16 on AVX2, each output one dot product
+//! the two x86 paths (the `tiles` module: 12 × 32 outputs on AVX-512, 6 × 16 on AVX2, each output one dot product
 //! in inner-dimension order, so the two give the same bits), and through the `gemm` crate on the
 //! portable path.
 //!
 //! Matrices are f32 views with explicit row and column strides, in elements ([`Mat`], [`MatMut`]).
 
+#[macro_use]
+mod vectorise;
 mod elementwise;
 mod gemm;
 mod isa;
 mod panels;
+#[cfg(test)]
+mod products_tests;
 pub mod team;
-pub mod tiles;
+#[cfg(target_arch = "x86_64")]
+mod tiles;
 
 pub use elementwise::{
     dot, erf, exp_nonpositive, gelu, gelu_scalar, layer_norm, row_moments, silu, softmax, softmax_lanes,
-    sum_lanes, vectorised,
+    sum_lanes,
 };
 pub use isa::Isa;
 pub use panels::{Panels, PANEL};
-pub use tiles::Ops;
 
 /// A strided read-only matrix: element (r, c) is `data[r·rs + c·cs]`.
 #[derive(Clone, Copy, Debug)]
@@ -112,6 +116,23 @@ impl<'a> From<Mat<'a>> for Weight<'a> {
     }
 }
 
+/// What a product starts from and what it applies before storing.
+#[derive(Clone, Copy, Default)]
+pub struct Ops<'a> {
+    /// Start from `dst` (else from zero).
+    pub accumulate: bool,
+    /// Added to every row, `dst.cols` values.
+    pub bias: Option<&'a [f32]>,
+    /// Exact GELU of the sum.
+    pub gelu: bool,
+}
+
+/// Rows of `dst` from which an unpacked right operand is packed for the tiles first (always, when its
+/// columns are not contiguous): the copy costs what 1/rows of the product does, and contiguous panels
+/// stream where a matrix with a long row stride (say 4 KiB) thrashes a few cache sets.
+#[cfg(target_arch = "x86_64")]
+const PACK_ROWS: usize = 48;
+
 /// Multiply-adds below which a product runs on the calling thread.
 const PARALLEL_WORK: usize = 1 << 20;
 
@@ -139,26 +160,26 @@ pub fn product_on(isa: Isa, dst: MatMut<'_>, a: Mat<'_>, w: Weight<'_>, ops: Ops
         return;
     }
     let parallel = dst.rows * dst.cols * a.cols >= PARALLEL_WORK;
+    #[cfg(target_arch = "x86_64")]
     if isa.has_tiles() && dst.cs == 1 {
-        let copy;
-        let right = match w.packed.filter(|(p, _)| p.rows == b.rows) {
-            Some((panels, first)) => tiles::Right::packed(panels, first),
-            None if b.cs == 1 => tiles::Right::in_place(b),
+        let packed_here;
+        let right = match w.packed {
+            Some((panels, first)) => {
+                let fits = panels.rows == b.rows && first * PANEL + b.cols <= panels.cols;
+                assert!(
+                    fits,
+                    "a {}×{} product from packed panels of {}×{}",
+                    b.rows, b.cols, panels.rows, panels.cols
+                );
+                tiles::Right::packed(panels, first)
+            }
+            None if b.cs == 1 && dst.rows < PACK_ROWS => tiles::Right::in_place(b),
             None => {
-                copy = row_major(b);
-                tiles::Right::in_place(Mat::rows(&copy, b.rows, b.cols, b.cols))
+                packed_here = Panels::pack(b);
+                tiles::Right::packed(&packed_here, 0)
             }
         };
         return tiles::product(isa, dst, a, right, ops, parallel);
     }
     gemm::product(dst, a, b, ops, parallel)
-}
-
-/// A copy of `b` with unit column stride.
-fn row_major(b: Mat<'_>) -> Vec<f32> {
-    let mut out = Vec::with_capacity(b.rows * b.cols);
-    for r in 0..b.rows {
-        out.extend((0..b.cols).map(|c| b.data[r * b.rs + c * b.cs]));
-    }
-    out
 }

@@ -23,10 +23,19 @@ impl Panels {
         let dst = &mut out.buf[out.offset..];
         for p in 0..panels {
             let width = PANEL.min(b.cols - p * PANEL);
-            for r in 0..b.rows {
-                let row = &mut dst[(p * b.rows + r) * PANEL..][..width];
-                for (c, v) in row.iter_mut().enumerate() {
-                    *v = b.data[r * b.rs + (p * PANEL + c) * b.cs];
+            let panel = &mut dst[p * b.rows * PANEL..][..b.rows * PANEL];
+            let first = p * PANEL * b.cs;
+            // Read along the source's contiguous axis (a transposed PyTorch weight has unit row stride).
+            if b.cs == 1 {
+                for (r, row) in panel.chunks_exact_mut(PANEL).enumerate() {
+                    row[..width].copy_from_slice(&b.data[r * b.rs + first..][..width]);
+                }
+            } else {
+                for c in 0..width {
+                    let column = &b.data[first + c * b.cs..];
+                    for (r, row) in panel.chunks_exact_mut(PANEL).enumerate() {
+                        row[c] = column[r * b.rs];
+                    }
                 }
             }
         }

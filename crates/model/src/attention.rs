@@ -1,7 +1,7 @@
 //! The position-dependent parts of the network: the rotary rotation, the causal local attention
 //! (PEERS.md §A.5–A.6) and the transformer's multi-head self-attention.
 
-use crate::kernels::{dot, matmul, softmax, softmax_lanes, vectorised, Mat, MatMut};
+use crate::kernels::{dot, matmul, softmax, softmax_lanes, vectorised_fn, Mat, MatMut};
 use crate::team::for_each_chunk_mut;
 
 /// GPT-NeoX "rotate-half" rotary rotation of every `head`-wide slice of each `width`-wide token row, the
@@ -41,15 +41,10 @@ pub fn rotate(x: &mut [f32], width: usize, head: usize, inv_freq: &[f32], first_
 pub fn local_attention(x: &[f32], out: &mut [f32], width: usize, head: usize, window: usize, mask: &[bool]) {
     let keys = LocalKeys { x, width, head, window, mask };
     let block = QUERY_BLOCK.div_ceil(window) * window;
+    let heads = width / head;
     for_each_chunk_mut(out, block * width, |bi, out_block| {
-        let mut scores = vec![0.0f32; 2 * window];
-        vectorised(|| {
-            for (i, o_row) in out_block.chunks_exact_mut(width).enumerate() {
-                for h0 in (0..width).step_by(head) {
-                    keys.query(bi * block + i, h0, &mut o_row[h0..h0 + head], &mut scores);
-                }
-            }
-        })
+        let mut probs = vec![0.0f32; block * heads * 2 * window];
+        keys.queries(bi * block, out_block, &mut probs);
     });
 }
 
@@ -68,11 +63,17 @@ impl LocalKeys<'_> {
         &self.x[k * self.width + h0..k * self.width + h0 + self.head]
     }
 
-    /// Query `q` of the head starting at channel `h0` into `o`, leaving its probabilities in `scores`
-    /// (2·window slots: the previous window, then the current one). Inlined, so that it is vectorised
-    /// inside its caller's [`vectorised`].
+    /// Queries `first..first + rows` of every head into the rows of `out` (`width` wide), leaving their
+    /// probabilities in `probs` (`rows × heads × 2·window`: the previous window's slots, then the
+    /// current one's).
+    pub fn queries(&self, first: usize, out: &mut [f32], probs: &mut [f32]) {
+        local_queries(self, first, out, probs)
+    }
+
+    /// Query `q` of the head starting at channel `h0` into `o`, its probabilities into `scores`
+    /// (2·window slots).
     #[inline(always)]
-    pub fn query(&self, q: usize, h0: usize, o: &mut [f32], scores: &mut [f32]) {
+    fn query(&self, q: usize, h0: usize, o: &mut [f32], scores: &mut [f32]) {
         let scale = (self.head as f32).powf(-0.5);
         let qv = self.row(q, h0);
         for (slot, s) in scores.iter_mut().enumerate() {
@@ -88,6 +89,19 @@ impl LocalKeys<'_> {
                 _ if p == 0.0 => {}
                 Some(k) => o.iter_mut().zip(self.row(k, h0)).for_each(|(o, v)| *o += p * v),
                 None => o.iter_mut().for_each(|o| *o -= p),
+            }
+        }
+    }
+}
+
+vectorised_fn! {
+    fn local_queries(keys: &LocalKeys<'_>, first: usize, out: &mut [f32], probs: &mut [f32]) {
+        let slots = 2 * keys.window;
+        let heads = keys.width / keys.head;
+        for (i, o_row) in out.chunks_exact_mut(keys.width).enumerate() {
+            for h in 0..heads {
+                let (h0, p) = (h * keys.head, &mut probs[(i * heads + h) * slots..][..slots]);
+                keys.query(first + i, h0, &mut o_row[h0..h0 + keys.head], p);
             }
         }
     }

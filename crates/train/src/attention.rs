@@ -5,7 +5,7 @@
 //! follows it operation for operation), so the tape reproduces `Denoiser::forward`.
 
 use model::attention::LocalKeys;
-use model::kernels::{matmul, vectorised, Mat, MatMut};
+use model::kernels::{matmul, Mat, MatMut};
 
 pub use model::attention::rotate;
 
@@ -31,21 +31,11 @@ impl Local {
     }
 
     /// Forward: `out` (frames × width) and the probabilities `probs` (frames × heads × slots), through
-    /// the network's own query ([`model::attention::LocalKeys`]) with every key kept.
+    /// the network's own queries ([`model::attention::LocalKeys`]) with every key kept.
     pub fn forward(&self, x: &[f32], out: &mut [f32], probs: &mut [f32]) {
-        let (width, head) = (self.width, self.head);
-        let heads = width / head;
-        let slots = self.slots();
-        let mask = vec![true; x.len() / width];
-        let keys = LocalKeys { x, width, head, window: self.window, mask: &mask };
-        vectorised(|| {
-            for (q, o_row) in out.chunks_exact_mut(width).enumerate() {
-                for hi in 0..heads {
-                    let p = &mut probs[(q * heads + hi) * slots..][..slots];
-                    keys.query(q, hi * head, &mut o_row[hi * head..][..head], p);
-                }
-            }
-        })
+        let mask = vec![true; x.len() / self.width];
+        let keys = LocalKeys { x, width: self.width, head: self.head, window: self.window, mask: &mask };
+        keys.queries(0, out, probs)
     }
 
     /// Backward: `dx` (overwritten) from `dout`, the forward input `x` and its `probs`. Since q = k = v,

@@ -1,7 +1,7 @@
 //! The backward pass: from dL/dx̂0 to the gradient of every trainable parameter, over a [`Tape`].
 //!
 //! Gradients live in a [`Weights`]-shaped value (see [`crate::params`]); the timestep table and the
-//! rotary frequencies are buffers and get none. Weight gradients are single `gemm` products over all rows
+//! rotary frequencies are buffers and get none. Weight gradients are single products over all rows
 //! of the batch (`dW = Xᵀ·dY`, K = rows), so no reduction depends on the thread count.
 
 use rayon::prelude::*;

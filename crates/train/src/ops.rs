@@ -1,4 +1,4 @@
-//! Building blocks of the forward tape and the backward pass: Linear gradients through `gemm` views,
+//! Building blocks of the forward tape and the backward pass: Linear gradients through strided products,
 //! LayerNorm with its saved statistics, and the derivatives of GELU and SiLU.
 //!
 //! Matrices are row-major `rows × width` slices unless a [`Mat`] view says otherwise. Every reduction runs

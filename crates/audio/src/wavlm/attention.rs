@@ -1,6 +1,7 @@
 //! WavLM self-attention with the gated relative position bias (HF `WavLMAttention`).
 
-use super::ops::{matmul, sigmoid, softmax_inplace, view, Linear, Mat, Threads, View};
+use super::ops::{sigmoid, softmax, Linear, Mat};
+use kernels::matmul;
 use rayon::prelude::*;
 
 /// T5-style relative position buckets (HF `_relative_positions_bucket`): half the buckets for keys
@@ -54,42 +55,20 @@ impl Attention {
         let per_head: Vec<Mat> = (0..self.heads)
             .into_par_iter()
             .map(|h| {
-                let q = View {
-                    data: &qkv.data,
-                    offset: h * head_dim,
-                    rows: t,
-                    cols: head_dim,
-                    row_stride: 3 * hidden,
-                    col_stride: 1,
-                };
-                let kt = View {
-                    data: &qkv.data,
-                    offset: hidden + h * head_dim,
-                    rows: head_dim,
-                    cols: t,
-                    row_stride: 1,
-                    col_stride: 3 * hidden,
-                };
+                let at = |first: usize| kernels::Mat::rows(&qkv.data[first..], t, head_dim, 3 * hidden);
+                let (q, k, v) = (at(h * head_dim), at(hidden + h * head_dim), at(2 * hidden + h * head_dim));
                 let mut logits = Mat::zeros(t, t);
-                matmul(&mut logits.data, t, q, kt, false, Threads::Single);
+                matmul(logits.view_mut(), q, k.t(), false);
                 for (qi, row) in logits.data.chunks_exact_mut(t).enumerate() {
                     let gate = gates[h * t + qi];
                     let bucket_row = &buckets[qi * t..(qi + 1) * t];
                     for (v, &b) in row.iter_mut().zip(bucket_row) {
                         *v = *v * scale + gate * rel_embed.data[b as usize * self.heads + h];
                     }
-                    softmax_inplace(row);
+                    softmax(row);
                 }
-                let v = View {
-                    data: &qkv.data,
-                    offset: 2 * hidden + h * head_dim,
-                    rows: t,
-                    cols: head_dim,
-                    row_stride: 3 * hidden,
-                    col_stride: 1,
-                };
                 let mut out = Mat::zeros(t, head_dim);
-                matmul(&mut out.data, head_dim, view(&logits), v, false, Threads::Single);
+                matmul(out.view_mut(), logits.view(), v, false);
                 out
             })
             .collect();
@@ -108,7 +87,7 @@ impl Attention {
     fn gates(&self, x: &Mat) -> Vec<f32> {
         let (t, hidden) = (x.rows, x.cols);
         let head_dim = hidden / self.heads;
-        let w = &self.gate.weight;
+        let w = &self.gate.weight.mat;
         let b = self.gate.bias.as_deref();
         let mut gates = vec![0.0f32; self.heads * t];
         for r in 0..t {

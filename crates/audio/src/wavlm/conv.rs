@@ -2,13 +2,14 @@
 //! and the grouped, weight-normalised positional convolution. Both run as matrix products on
 //! time-major activations: the rows a frame reads are contiguous, so im2col needs no copy.
 
-use super::ops::{gelu_inplace, matmul, LayerNorm, Mat, Threads, View};
+use super::ops::{gelu, LayerNorm, Mat, Weight};
+use kernels::{product, MatMut, Ops};
 
 /// Conv1d (no padding) + LayerNorm over channels + GELU (HF `WavLMLayerNormConvLayer`).
 #[derive(Debug, Clone)]
 pub struct ConvLayer {
     /// Weights as (out, kernel·in): `w[o][k·in + i] = torch_w[o][i][k]`.
-    pub weight: Mat,
+    pub weight: Weight,
     pub bias: Option<Vec<f32>>,
     pub kernel: usize,
     pub stride: usize,
@@ -33,38 +34,16 @@ impl ConvLayer {
     /// `x` (T_in × in) → (T_out × out), T_out = (T_in − kernel) / stride + 1. `x.rows ≥ kernel`.
     pub fn forward(&self, x: &Mat) -> Mat {
         let t_out = (x.rows - self.kernel) / self.stride + 1;
-        let out_ch = self.weight.rows;
+        let out_ch = self.weight.mat.rows;
         let mut y = Mat::zeros(t_out, out_ch);
-        let frames = View {
-            data: &x.data,
-            offset: 0,
-            rows: t_out,
-            cols: self.kernel * self.in_channels,
-            row_stride: self.stride * self.in_channels,
-            col_stride: 1,
-        };
-        if let Some(b) = &self.bias {
-            for row in y.data.chunks_exact_mut(out_ch) {
-                row.copy_from_slice(b);
-            }
-        }
-        matmul(
-            &mut y.data,
-            out_ch,
-            frames,
-            transposed(&self.weight, 0, out_ch),
-            self.bias.is_some(),
-            Threads::All,
-        );
+        let cols = self.kernel * self.in_channels;
+        let frames = kernels::Mat::rows(&x.data, t_out, cols, self.stride * self.in_channels);
+        let ops = Ops { bias: self.bias.as_deref(), ..Ops::default() };
+        product(y.view_mut(), frames, self.weight.right(0, out_ch), ops);
         self.norm.forward_inplace(&mut y);
-        gelu_inplace(&mut y.data);
+        gelu(&mut y.data);
         y
     }
-}
-
-/// Rows `first..first+n` of `w` (n × cols) as the (cols × n) right operand of a product.
-fn transposed(w: &Mat, first: usize, n: usize) -> View<'_> {
-    View { data: &w.data, offset: first * w.cols, rows: w.cols, cols: n, row_stride: 1, col_stride: w.cols }
 }
 
 /// HF `WavLMPositionalConvEmbedding`: grouped conv (kernel K, padding K/2, the last frame dropped when
@@ -72,7 +51,7 @@ fn transposed(w: &Mat, first: usize, n: usize) -> View<'_> {
 #[derive(Debug, Clone)]
 pub struct PosConv {
     /// The weight-normalised kernel as (hidden, K·in_per_group).
-    pub weight: Mat,
+    pub weight: Weight,
     pub bias: Vec<f32>,
     pub kernel: usize,
     pub groups: usize,
@@ -102,7 +81,8 @@ impl PosConv {
                 (g[k] as f64 * val as f64 / norms[k].sqrt()) as f32
             })
             .collect();
-        Self { weight: permute_conv_weight(&w, hidden, per_group, kernel), bias, kernel, groups }
+        let weight = Weight::new(permute_conv_weight(&w, hidden, per_group, kernel));
+        Self { weight, bias, kernel, groups }
     }
 
     /// `x` (T × hidden) → the positional embedding (T × hidden).
@@ -111,27 +91,19 @@ impl PosConv {
         let per_group = hidden / self.groups;
         let pad = self.kernel / 2;
         let mut y = Mat::zeros(t, hidden);
-        for row in y.data.chunks_exact_mut(hidden) {
-            row.copy_from_slice(&self.bias);
-        }
         let mut padded = vec![0.0f32; (t + 2 * pad) * per_group];
         for g in 0..self.groups {
             for r in 0..t {
                 let src = &x.data[r * hidden + g * per_group..r * hidden + (g + 1) * per_group];
                 padded[(r + pad) * per_group..(r + pad + 1) * per_group].copy_from_slice(src);
             }
-            let frames = View {
-                data: &padded,
-                offset: 0,
-                rows: t,
-                cols: self.kernel * per_group,
-                row_stride: per_group,
-                col_stride: 1,
-            };
-            let w = transposed(&self.weight, g * per_group, per_group);
-            matmul(&mut y.data[g * per_group..], hidden, frames, w, true, Threads::All);
+            let frames = kernels::Mat::rows(&padded, t, self.kernel * per_group, per_group);
+            let channels = g * per_group..(g + 1) * per_group;
+            let dst = MatMut::rows(&mut y.data[channels.start..], t, per_group, hidden);
+            let ops = Ops { bias: Some(&self.bias[channels.clone()]), ..Ops::default() };
+            product(dst, frames, self.weight.right(channels.start, per_group), ops);
         }
-        gelu_inplace(&mut y.data);
+        gelu(&mut y.data);
         y
     }
 }
@@ -175,7 +147,7 @@ mod tests {
         let x = Mat { rows: 23, cols: 3, data: pseudo(69, 1) };
         let w = pseudo(4 * 3 * 5, 2);
         let layer = ConvLayer {
-            weight: permute_conv_weight(&w, 4, 3, 5),
+            weight: Weight::new(permute_conv_weight(&w, 4, 3, 5)),
             bias: None,
             kernel: 5,
             stride: 2,
@@ -184,7 +156,7 @@ mod tests {
         };
         let mut want = naive_conv(&x, &w, 4, 1, 5, 2, 0);
         layer.norm.forward_inplace(&mut want);
-        gelu_inplace(&mut want.data);
+        gelu(&mut want.data);
         let got = layer.forward(&x);
         assert_eq!((got.rows, got.cols), (10, 4));
         for (a, b) in got.data.iter().zip(&want.data) {
@@ -212,7 +184,7 @@ mod tests {
         for v in want.data.iter_mut() {
             *v += 0.1;
         }
-        gelu_inplace(&mut want.data);
+        gelu(&mut want.data);
         let got = pc.forward(&x);
         for (a, b) in got.data.iter().zip(&want.data) {
             assert!((a - b).abs() < 1e-5, "{a} vs {b}");

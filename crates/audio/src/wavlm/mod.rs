@@ -5,9 +5,10 @@
 //! * [`WavLm::forward`]: one waveform → conv features, hidden states, last hidden state.
 //! * [`encode`]: the peers' windowing for whole files at the motion rate (20 fps) or natively (50 Hz).
 //!
-//! Matrix products use the `gemm` crate directly (its AVX-512 kernels): the network is a fixed chain of
-//! large products whose layouts we choose, so the convolutions become products over zero-copy strided
-//! views (im2col for free), with no framework overhead and no extra dependency tree.
+//! Matrix products run on the denoiser's kernels (the `kernels` crate: AVX-512 or AVX2 tiles from
+//! weights packed at load, the `gemm` crate elsewhere): the network is a fixed chain of large products
+//! whose layouts we choose, so the convolutions become products over zero-copy strided views (im2col
+//! for free), with no framework overhead.
 
 mod attention;
 mod config;

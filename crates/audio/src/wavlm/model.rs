@@ -3,7 +3,7 @@
 use super::attention::{position_buckets, Attention};
 use super::config::WavLmConfig;
 use super::conv::{permute_conv_weight, ConvLayer, PosConv};
-use super::ops::{gelu_inplace, LayerNorm, Linear, Mat};
+use super::ops::{gelu, LayerNorm, Linear, Mat, Weight};
 use super::weights::{RandomTensors, TensorSource};
 use crate::{Error, Result};
 
@@ -61,7 +61,7 @@ impl WavLm {
             // The conv layers' LayerNorms use PyTorch's default eps (1e-5), not layer_norm_eps.
             let norm = layer_norm(tensors, &format!("{p}.layer_norm"), out, 1e-5)?;
             conv.push(ConvLayer {
-                weight: permute_conv_weight(&w, out, in_ch, k),
+                weight: Weight::new(permute_conv_weight(&w, out, in_ch, k)),
                 bias,
                 kernel: k,
                 stride: s,
@@ -144,7 +144,7 @@ impl WavLm {
         let attn = layer.attention.forward(&layer.norm.forward(&x), buckets, &self.rel_embed);
         add_inplace(&mut x, &attn);
         let mut ff = layer.fc1.forward(&layer.final_norm.forward(&x));
-        gelu_inplace(&mut ff.data);
+        gelu(&mut ff.data);
         add_inplace(&mut x, &layer.fc2.forward(&ff));
         x
     }
@@ -186,7 +186,7 @@ fn layer_norm(t: &mut dyn TensorSource, prefix: &str, n: usize, eps: f64) -> Res
 fn linear(t: &mut dyn TensorSource, prefix: &str, out: usize, inp: usize) -> Result<Linear> {
     let weight = Mat { rows: out, cols: inp, data: t.take(&format!("{prefix}.weight"), &[out, inp])? };
     let bias = t.take_optional(&format!("{prefix}.bias"), &[out])?;
-    Ok(Linear { weight, bias })
+    Ok(Linear::new(weight, bias))
 }
 
 fn encoder_layer(t: &mut dyn TensorSource, c: &WavLmConfig, i: usize) -> Result<EncoderLayer> {
@@ -195,15 +195,15 @@ fn encoder_layer(t: &mut dyn TensorSource, c: &WavLmConfig, i: usize) -> Result<
     let q = linear(t, &format!("{p}.attention.q_proj"), h, h)?;
     let k = linear(t, &format!("{p}.attention.k_proj"), h, h)?;
     let v = linear(t, &format!("{p}.attention.v_proj"), h, h)?;
-    let mut qkv_w = q.weight.data;
-    qkv_w.extend_from_slice(&k.weight.data);
-    qkv_w.extend_from_slice(&v.weight.data);
+    let mut qkv_w = q.weight.mat.data;
+    qkv_w.extend_from_slice(&k.weight.mat.data);
+    qkv_w.extend_from_slice(&v.weight.mat.data);
     let zeros = || vec![0.0; h];
     let mut qkv_b = q.bias.unwrap_or_else(zeros);
     qkv_b.extend(k.bias.unwrap_or_else(zeros));
     qkv_b.extend(v.bias.unwrap_or_else(zeros));
     let attention = Attention {
-        qkv: Linear { weight: Mat { rows: 3 * h, cols: h, data: qkv_w }, bias: Some(qkv_b) },
+        qkv: Linear::new(Mat { rows: 3 * h, cols: h, data: qkv_w }, Some(qkv_b)),
         out_proj: linear(t, &format!("{p}.attention.out_proj"), h, h)?,
         gate: linear(t, &format!("{p}.attention.gru_rel_pos_linear"), 8, c.head_dim())?,
         gate_const: t.take(&format!("{p}.attention.gru_rel_pos_const"), &[1, heads, 1, 1])?,

@@ -1,113 +1,56 @@
-//! The few dense kernels WavLM needs, in f32: strided matrix products (the `gemm` crate, AVX-512
-//! kernels), layer norm, GELU, softmax.
+//! WavLM's dense layers on the shared CPU kernels (the `kernels` crate, as the denoiser's): products
+//! in AVX-512 or AVX2 tiles from weights packed once at load (the `gemm` crate on other CPUs), GELU and
+//! softmax. Only the layer norm is WavLM's own (its moments in f64).
 
 pub use crate::Mat;
+use kernels::{product, Isa, Ops, Panels, PANEL};
 use rayon::prelude::*;
 
-/// A strided read-only matrix inside a slice: element (r, c) is `data[offset + r·row_stride + c·col_stride]`.
-#[derive(Debug, Clone, Copy)]
-pub struct View<'a> {
-    pub data: &'a [f32],
-    pub offset: usize,
-    pub rows: usize,
-    pub cols: usize,
-    pub row_stride: usize,
-    pub col_stride: usize,
+/// A weight in PyTorch's layout, `(out × in)`, and its transpose `(in × out)` packed into panels once
+/// where the kernels tile ([`Isa::has_tiles`]), so that products stream it rather than copy it.
+#[derive(Debug, Clone)]
+pub struct Weight {
+    pub mat: Mat,
+    panels: Option<Panels>,
 }
 
-/// The whole matrix as a gemm operand.
-pub fn view(m: &Mat) -> View<'_> {
-    View { data: &m.data, offset: 0, rows: m.rows, cols: m.cols, row_stride: m.cols, col_stride: 1 }
-}
+impl Weight {
+    pub fn new(mat: Mat) -> Self {
+        let panels = Isa::current().has_tiles().then(|| Panels::pack(transpose(&mat, 0, mat.rows)));
+        Self { mat, panels }
+    }
 
-impl View<'_> {
-    /// Whether every element lies inside `data`.
-    fn in_bounds(&self) -> bool {
-        self.rows == 0
-            || self.cols == 0
-            || self.offset + (self.rows - 1) * self.row_stride + (self.cols - 1) * self.col_stride
-                < self.data.len()
+    /// Output channels `first..first + n` as the `(in × n)` right operand of a product: from the panels
+    /// where `first` starts one.
+    pub fn right(&self, first: usize, n: usize) -> kernels::Weight<'_> {
+        let packed = self.panels.as_ref().filter(|_| first.is_multiple_of(PANEL)).map(|p| (p, first / PANEL));
+        kernels::Weight { mat: transpose(&self.mat, first, n), packed }
     }
 }
 
-/// Whether large products use all rayon threads.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Threads {
-    Single,
-    All,
-}
-
-/// `dst[r·dst_row_stride + c] (+)= Σ_k a[r,k]·b[k,c]` for r < a.rows, c < b.cols. With `accumulate` the
-/// product is added to `dst`, otherwise it replaces it.
-///
-/// Panics if the shapes disagree or a view or `dst` is too short (a bug in the caller, not bad input).
-pub fn matmul(dst: &mut [f32], dst_row_stride: usize, a: View, b: View, accumulate: bool, threads: Threads) {
-    assert_eq!(a.cols, b.rows, "matmul: inner dimensions");
-    assert!(a.in_bounds() && b.in_bounds(), "matmul: view out of bounds");
-    let (m, n, k) = (a.rows, b.cols, a.cols);
-    if m == 0 || n == 0 {
-        return;
-    }
-    assert!((m - 1) * dst_row_stride + n <= dst.len(), "matmul: destination too short");
-    if k == 0 {
-        if !accumulate {
-            for r in 0..m {
-                dst[r * dst_row_stride..r * dst_row_stride + n].fill(0.0);
-            }
-        }
-        return;
-    }
-    let parallelism = match threads {
-        Threads::Single => gemm::Parallelism::None,
-        Threads::All => gemm::Parallelism::Rayon(0),
-    };
-    // SAFETY: all three operands were checked to lie inside their slices for the given shapes and
-    // strides, `dst` is borrowed mutably and cannot alias `a` or `b`.
-    unsafe {
-        gemm::gemm(
-            m,
-            n,
-            k,
-            dst.as_mut_ptr(),
-            1,
-            dst_row_stride as isize,
-            accumulate,
-            a.data.as_ptr().add(a.offset),
-            a.col_stride as isize,
-            a.row_stride as isize,
-            b.data.as_ptr().add(b.offset),
-            b.col_stride as isize,
-            b.row_stride as isize,
-            1.0,
-            1.0,
-            false,
-            false,
-            false,
-            parallelism,
-        );
-    }
+/// Rows `first..first + n` of `w` (n × cols) as a (cols × n) view.
+fn transpose(w: &Mat, first: usize, n: usize) -> kernels::Mat<'_> {
+    kernels::Mat { data: &w.data[first * w.cols..], rows: w.cols, cols: n, rs: 1, cs: w.cols }
 }
 
 /// A linear layer `y = x Wᵀ + b` with PyTorch's weight layout (out × in).
 #[derive(Debug, Clone)]
 pub struct Linear {
-    pub weight: Mat,
+    pub weight: Weight,
     pub bias: Option<Vec<f32>>,
 }
 
 impl Linear {
+    pub fn new(weight: Mat, bias: Option<Vec<f32>>) -> Self {
+        Self { weight: Weight::new(weight), bias }
+    }
+
     /// `x` (T × in) → (T × out).
     pub fn forward(&self, x: &Mat) -> Mat {
-        let w = &self.weight;
-        let mut y = Mat::zeros(x.rows, w.rows);
-        if let Some(b) = &self.bias {
-            for row in y.data.chunks_exact_mut(w.rows) {
-                row.copy_from_slice(b);
-            }
-        }
-        let wt =
-            View { data: &w.data, offset: 0, rows: w.cols, cols: w.rows, row_stride: 1, col_stride: w.cols };
-        matmul(&mut y.data, w.rows, view(x), wt, self.bias.is_some(), Threads::All);
+        let out = self.weight.mat.rows;
+        let mut y = Mat::zeros(x.rows, out);
+        let ops = Ops { bias: self.bias.as_deref(), ..Ops::default() };
+        product(y.view_mut(), x.view(), self.weight.right(0, out), ops);
         y
     }
 }
@@ -147,28 +90,7 @@ impl LayerNorm {
     }
 }
 
-/// The exact GELU, `x·Φ(x) = ½x(1 + erf(x/√2))` (PyTorch's default), in place, in parallel.
-pub fn gelu_inplace(x: &mut [f32]) {
-    x.par_chunks_mut(1 << 14).for_each(|chunk| {
-        for v in chunk {
-            *v = 0.5 * *v * (1.0 + libm::erff(*v * std::f32::consts::FRAC_1_SQRT_2));
-        }
-    });
-}
-
-/// Softmax of one row, in place (max-subtracted, f32 like PyTorch).
-pub fn softmax_inplace(row: &mut [f32]) {
-    let max = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-    let mut sum = 0.0f32;
-    for v in row.iter_mut() {
-        *v = (*v - max).exp();
-        sum += *v;
-    }
-    let inv = 1.0 / sum;
-    for v in row.iter_mut() {
-        *v *= inv;
-    }
-}
+pub use kernels::{gelu, softmax};
 
 pub fn sigmoid(x: f32) -> f32 {
     1.0 / (1.0 + (-x).exp())
@@ -182,7 +104,7 @@ mod tests {
     fn strided_matmul_matches_naive() {
         let a = Mat { rows: 3, cols: 4, data: (0..12).map(|v| v as f32 * 0.5 - 2.0).collect() };
         let w = Mat { rows: 2, cols: 4, data: (0..8).map(|v| (v as f32).sin()).collect() };
-        let lin = Linear { weight: w.clone(), bias: Some(vec![1.0, -1.0]) };
+        let lin = Linear::new(w.clone(), Some(vec![1.0, -1.0]));
         let y = lin.forward(&a);
         for r in 0..3 {
             for o in 0..2 {
@@ -203,10 +125,10 @@ mod tests {
             assert!((v - w).abs() < 1e-6);
         }
         let mut g = vec![0.0, 1.0, -1.0];
-        gelu_inplace(&mut g);
+        gelu(&mut g);
         assert!((g[1] - 0.841_344_7).abs() < 1e-6 && (g[2] + 0.158_655_3).abs() < 1e-6 && g[0] == 0.0);
         let mut p = vec![1.0, 1.0, 1.0 + 2f32.ln()];
-        softmax_inplace(&mut p);
+        softmax(&mut p);
         assert!((p[2] - 0.5).abs() < 1e-6);
     }
 }

@@ -12,17 +12,19 @@
 //! multiply-add per k in increasing k, whatever the path or thread count: AVX-512 and AVX2 give the
 //! same bits.
 
-#[cfg(target_arch = "x86_64")]
 mod avx2;
-#[cfg(target_arch = "x86_64")]
 mod avx512;
 
 use crate::team::SendPtr;
-use crate::{Isa, Mat, MatMut, Panels, PANEL};
+use crate::{Isa, Mat, MatMut, Ops, Panels, PANEL};
 
 /// Rows of `dst` per parallel task, a multiple of every tile's rows (a task's rows of `a` stay in L2
 /// across its tiles).
 const TASK_ROWS: usize = 96;
+
+/// Inner-dimension rows per block: a strip of them (16 KiB on AVX2, 32 on AVX-512) stays in L1 across
+/// a task's tiles.
+const KC: usize = 256;
 
 /// The right operand as the tiles read it: panel `p`, row `k` starts at `data[p·panel_step + k·rs]`.
 #[derive(Clone, Copy)]
@@ -44,17 +46,6 @@ impl<'a> Right<'a> {
         debug_assert_eq!(b.cs, 1);
         Self { data: b.data, rs: b.rs, panel_step: PANEL }
     }
-}
-
-/// What a product starts from and what it applies before storing.
-#[derive(Clone, Copy, Default)]
-pub struct Ops<'a> {
-    /// Start from `dst` (else from zero).
-    pub accumulate: bool,
-    /// Added to every row, `dst.cols` values.
-    pub bias: Option<&'a [f32]>,
-    /// Exact GELU of the sum.
-    pub gelu: bool,
 }
 
 /// One tile's operands: `a` at the tile's first row, `b` and `c` at its first column.
@@ -90,9 +81,7 @@ trait Kernel {
 /// when `parallel`.
 pub(crate) fn product(isa: Isa, dst: MatMut<'_>, a: Mat<'_>, right: Right<'_>, ops: Ops<'_>, parallel: bool) {
     match isa {
-        #[cfg(target_arch = "x86_64")]
         Isa::Avx512 => run::<avx512::Avx512>(dst, a, right, ops, parallel),
-        #[cfg(target_arch = "x86_64")]
         Isa::Avx2 => run::<avx2::Avx2>(dst, a, right, ops, parallel),
         _ => unreachable!("{isa} has no tiles"),
     }
@@ -106,32 +95,43 @@ fn run<K: Kernel>(dst: MatMut<'_>, a: Mat<'_>, right: Right<'_>, ops: Ops<'_>, p
     let task = |task: usize| {
         let (first_row, panel) = (task / panels * TASK_ROWS, task % panels);
         let last_row = rows.min(first_row + TASK_ROWS);
-        // A strip of the panel stays in L1 while the task's rows stream past it.
-        for strip in (panel * PANEL..cols.min((panel + 1) * PANEL)).step_by(K::NR) {
-            let mut r = first_row;
-            while r < last_row {
-                let mr = K::MR.min(last_row - r);
-                // SAFETY: the tile's rows r..r+mr and its masked columns are inside all three operands
-                // (checked by the caller; panels are padded to whole panels), tasks write disjoint
-                // tiles of `dst`, and `product` was given a supported `isa`.
-                unsafe {
-                    let tile = Tile {
-                        k: a.cols,
-                        a: a.data.as_ptr().add(r * a.rs),
-                        a_rs: a.rs,
-                        a_cs: a.cs,
-                        b: right.data.as_ptr().add(panel * right.panel_step + strip % PANEL),
-                        b_rs: right.rs,
-                        c: c.get().add(r * dst.rs + strip),
-                        c_rs: dst.rs,
-                        cols: K::NR.min(cols - strip),
-                        accumulate: ops.accumulate,
-                        bias: ops.bias.map_or(std::ptr::null(), |b| b.as_ptr().add(strip)),
-                        gelu: ops.gelu,
-                    };
-                    K::run(&tile, mr);
+        // A block of KC rows of a strip of the panel stays in L1 while the task's rows stream past it;
+        // later blocks add to what the earlier ones stored, which keeps each sum's order.
+        for k0 in (0..a.cols.max(1)).step_by(KC) {
+            let last = k0 + KC >= a.cols;
+            for strip in (panel * PANEL..cols.min((panel + 1) * PANEL)).step_by(K::NR) {
+                let mut r = first_row;
+                while r < last_row {
+                    let mr = K::MR.min(last_row - r);
+                    // SAFETY: the tile's rows r..r+mr, inner indices k0..k0+KC and masked columns are
+                    // inside all three operands (checked by the caller; panels are padded to whole
+                    // panels), tasks write disjoint tiles of `dst`, and `product` was given a supported
+                    // `isa`.
+                    unsafe {
+                        let tile = Tile {
+                            k: KC.min(a.cols - k0),
+                            a: a.data.as_ptr().add(r * a.rs + k0 * a.cs),
+                            a_rs: a.rs,
+                            a_cs: a.cs,
+                            b: right
+                                .data
+                                .as_ptr()
+                                .add(panel * right.panel_step + k0 * right.rs + strip % PANEL),
+                            b_rs: right.rs,
+                            c: c.get().add(r * dst.rs + strip),
+                            c_rs: dst.rs,
+                            cols: K::NR.min(cols - strip),
+                            accumulate: ops.accumulate || k0 > 0,
+                            bias: match ops.bias {
+                                Some(b) if k0 == 0 => b.as_ptr().add(strip),
+                                _ => std::ptr::null(),
+                            },
+                            gelu: ops.gelu && last,
+                        };
+                        K::run(&tile, mr);
+                    }
+                    r += mr;
                 }
-                r += mr;
             }
         }
     };
@@ -158,11 +158,7 @@ macro_rules! by_rows {
         }
     };
 }
-#[cfg(target_arch = "x86_64")]
 use by_rows;
-
-#[cfg(test)]
-mod tests;
 
 impl Tile {
     /// GELU of the stored tile's `rows` rows, in place (in L1). Applied to the accumulators instead, it

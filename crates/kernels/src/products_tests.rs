@@ -1,4 +1,4 @@
-//! Every product path this CPU has, against f64 and against the tiles' defined order of operations.
+//! Every product path this CPU has, against f64, and the tiles against their defined order of operations.
 
 use crate::{gelu_scalar, product_on, Isa, Mat, MatMut, Ops, Panels, Weight, PANEL};
 
@@ -17,10 +17,19 @@ fn at(x: Mat<'_>, r: usize, c: usize) -> f32 {
     x.data[r * x.rs + c * x.cs]
 }
 
-/// (rows, cols, inner) around the tile, strip and panel sizes of both tile shapes, and a product large
-/// enough to run in parallel.
-const SHAPES: [(usize, usize, usize); 7] =
-    [(1, 1, 1), (13, 33, 7), (89, 256, 64), (97, 17, 300), (25, 48, 5), (7, 1141, 3), (200, 80, 96)];
+/// (rows, cols, inner) around the tile, strip and panel sizes of both tile shapes, around the rows from
+/// which an unpacked operand is packed (48) and the inner block (256), and a product large enough to run
+/// in parallel.
+const SHAPES: [(usize, usize, usize); 8] = [
+    (1, 1, 1),
+    (13, 33, 7),
+    (89, 256, 64),
+    (97, 17, 300),
+    (25, 48, 5),
+    (7, 1141, 3),
+    (200, 80, 96),
+    (50, 40, 600),
+];
 
 /// One case: operand layouts, what the product applies, and whether the weight is packed.
 #[derive(Clone, Copy, Debug)]
@@ -35,62 +44,32 @@ struct Case {
     first: usize,
 }
 
-const CASES: [Case; 6] = [
-    Case {
-        a_col_major: false,
-        b_transposed: false,
-        accumulate: false,
-        bias: false,
-        gelu: false,
-        packed: false,
-        first: 0,
-    },
-    Case {
-        a_col_major: true,
-        b_transposed: false,
-        accumulate: true,
-        bias: true,
-        gelu: false,
-        packed: false,
-        first: 0,
-    },
-    Case {
-        a_col_major: false,
-        b_transposed: true,
-        accumulate: true,
-        bias: false,
-        gelu: true,
-        packed: false,
-        first: 0,
-    },
-    Case {
-        a_col_major: true,
-        b_transposed: true,
-        accumulate: false,
-        bias: true,
-        gelu: true,
-        packed: false,
-        first: 0,
-    },
-    Case {
-        a_col_major: false,
-        b_transposed: false,
-        accumulate: false,
-        bias: true,
-        gelu: true,
-        packed: true,
-        first: 0,
-    },
-    Case {
-        a_col_major: true,
-        b_transposed: false,
-        accumulate: true,
-        bias: true,
-        gelu: false,
-        packed: true,
-        first: PANEL,
-    },
-];
+impl Case {
+    /// The case whose flags are the words of `flags` (field names), from column `first`.
+    fn new(flags: &str, first: usize) -> Self {
+        let has = |name: &str| flags.split_whitespace().any(|f| f == name);
+        Self {
+            a_col_major: has("a_col_major"),
+            b_transposed: has("b_transposed"),
+            accumulate: has("accumulate"),
+            bias: has("bias"),
+            gelu: has("gelu"),
+            packed: has("packed"),
+            first,
+        }
+    }
+
+    fn all() -> [Case; 6] {
+        [
+            Case::new("", 0),
+            Case::new("a_col_major accumulate bias", 0),
+            Case::new("b_transposed accumulate gelu", 0),
+            Case::new("a_col_major b_transposed bias gelu", 0),
+            Case::new("bias gelu packed", 0),
+            Case::new("a_col_major accumulate bias packed", PANEL),
+        ]
+    }
+}
 
 /// Runs `case` at shape (m, n, k) on `isa`: the `dst` buffer (rows `n + 5` apart, so columns past `n`
 /// must stay untouched), the start it had, and the operands as views.
@@ -166,7 +145,7 @@ impl Check<'_> {
 fn every_path_matches_f64_on_every_tile_edge_stride_and_operation() {
     for isa in Isa::supported_all() {
         for shape in SHAPES {
-            for case in CASES {
+            for case in Case::all() {
                 run(isa, shape, case, |c| {
                     for r in 0..c.m {
                         for j in 0..c.ld {
@@ -201,7 +180,7 @@ fn tiles_give_the_same_bits_on_every_instruction_set() {
     }
     for isa in tiled {
         for shape in SHAPES {
-            for case in CASES {
+            for case in Case::all() {
                 run(isa, shape, case, |c| {
                     for r in 0..c.m {
                         for j in 0..c.n {
