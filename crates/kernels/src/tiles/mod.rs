@@ -1,7 +1,7 @@
 //! Register-tiled matrix products for the network's shapes: a few hundred rows, a weight as the right
 //! operand.
 //!
-//! `dst` is cut into tasks of [`TASK_ROWS`] rows × one [`PANEL`]-wide column panel, and a task into tiles
+//! `dst` is cut into tasks of up to [`TASK_ROWS`] rows × one [`PANEL`]-wide column panel, and a task into tiles
 //! of `MR` rows × `NR` columns (12 × 32 on AVX-512, 6 × 16 on AVX2: a panel is one or two strips). A
 //! tile keeps its accumulators in registers over the whole inner dimension: per step it loads one
 //! `NR`-wide row of the right operand and broadcasts one value of each of its rows of `a`. `a` is read
@@ -18,9 +18,12 @@ mod avx512;
 use crate::team::SendPtr;
 use crate::{Isa, Mat, MatMut, Ops, Panels, PANEL};
 
-/// Rows of `dst` per parallel task, a multiple of every tile's rows (a task's rows of `a` stay in L2
-/// across its tiles).
-const TASK_ROWS: usize = 96;
+/// Most rows of `dst` per parallel task: a task's block of `a` (rows × [`KC`], 240 KiB) stays in L2
+/// while every strip of its panel passes, and each block of the right operand, fetched once from memory,
+/// serves all of them.
+const TASK_ROWS: usize = 240;
+/// Task heights are multiples of every tile's rows.
+const ROW_QUANTUM: usize = 12;
 
 /// Inner-dimension rows per block: a strip of them (16 KiB on AVX2, 32 on AVX-512) stays in L1 across
 /// a task's tiles.
@@ -90,11 +93,12 @@ pub(crate) fn product(isa: Isa, dst: MatMut<'_>, a: Mat<'_>, right: Right<'_>, o
 fn run<K: Kernel>(dst: MatMut<'_>, a: Mat<'_>, right: Right<'_>, ops: Ops<'_>, parallel: bool) {
     let (rows, cols) = (dst.rows, dst.cols);
     let panels = cols.div_ceil(PANEL);
-    let tasks = rows.div_ceil(TASK_ROWS) * panels;
+    let task_rows = rows.div_ceil(rows.div_ceil(TASK_ROWS)).next_multiple_of(ROW_QUANTUM);
+    let tasks = rows.div_ceil(task_rows) * panels;
     let c = SendPtr(dst.data.as_mut_ptr());
     let task = |task: usize| {
-        let (first_row, panel) = (task / panels * TASK_ROWS, task % panels);
-        let last_row = rows.min(first_row + TASK_ROWS);
+        let (first_row, panel) = (task / panels * task_rows, task % panels);
+        let last_row = rows.min(first_row + task_rows);
         // A block of KC rows of a strip of the panel stays in L1 while the task's rows stream past it;
         // later blocks add to what the earlier ones stored, which keeps each sum's order.
         for k0 in (0..a.cols.max(1)).step_by(KC) {
