@@ -75,6 +75,23 @@ fn denoise_writes_out_and_out_uncond_and_convert_round_trips() {
     // The CLI runs the pair as one batch of two, so the summation order differs slightly from batch 1.
     assert!(max_diff(&cond, &want_cond) < 1e-5 && max_diff(&null, &want_null) < 1e-5);
     assert!(max_diff(&cond, &null) > 1e-2, "masking seed and emotion must change x̂0");
+    // The reference network on burn's CPU backend (the tests build it) gives the same x̂0.
+    let out_flex = dir.path().join("flex.npz");
+    let json = ok(&[
+        "denoise",
+        "--checkpoint",
+        pt_s,
+        "--inputs",
+        case_s,
+        "-o",
+        out_flex.to_str().unwrap(),
+        "--device",
+        "flex",
+        "--json",
+    ]);
+    assert!(json.contains("\"device\":\"flex\""), "{json}");
+    let (_, cond_flex, null_flex) = outputs(&out_flex);
+    assert!(max_diff(&cond, &cond_flex) < 1e-4 && max_diff(&null, &null_flex) < 1e-4);
 
     let folder = dir.path().join("ckpt");
     let json =
@@ -130,9 +147,8 @@ fn mismatched_variant_and_bad_inputs_fail_with_the_reason() {
         ohgesture(&["denoise", "--checkpoint", pt_s, "--inputs", ohg_case.to_str().unwrap(), "-o", out_s]);
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(!r.status.success() && err.contains("text") && err.contains("dsg"), "{err}");
-    // A build without the GPU network says how to get one.
-    if cfg!(not(feature = "wgpu")) {
-        let r = ohgesture(&[
+    let on = |device: &str| {
+        let args = [
             "denoise",
             "--checkpoint",
             pt_s,
@@ -141,11 +157,18 @@ fn mismatched_variant_and_bad_inputs_fail_with_the_reason() {
             "-o",
             out_s,
             "--device",
-            "wgpu",
-        ]);
-        let err = String::from_utf8_lossy(&r.stderr);
-        assert!(!r.status.success() && err.contains("--features wgpu"), "{err}");
+            device,
+        ];
+        let r = ohgesture(&args);
+        (r.status.success(), String::from_utf8_lossy(&r.stderr).into_owned())
+    };
+    // A build without the GPU network says how to get one.
+    if cfg!(not(feature = "wgpu")) {
+        let (done, err) = on("wgpu");
+        assert!(!done && err.contains("--features wgpu"), "{err}");
     }
+    let (done, err) = on("gpu");
+    assert!(!done && err.contains("expected cpu, flex, wgpu or wgpu:N"), "{err}");
     assert!(!out.exists(), "no output on failure");
     let help = ok(&["denoise", "--help"]);
     assert!(help.contains("Example") && help.contains("out_uncond"), "{help}");

@@ -44,7 +44,8 @@ fn trains_resumes_and_the_run_generates() {
     };
     let first = train(&["--steps", "3"]);
     assert_eq!((first["first_step"].as_u64(), first["step"].as_u64()), (Some(0), Some(3)));
-    let resumed = train(&["--resume"]);
+    // The run moves to the reference network on burn's CPU backend (the tests build it).
+    let resumed = train(&["--resume", "--device", "flex"]);
     assert_eq!((resumed["first_step"].as_u64(), resumed["step"].as_u64()), (Some(3), Some(6)));
     for file in
         ["model.safetensors", "config.toml", "stats.safetensors", "log.jsonl", "loss.png", "train.toml"]
@@ -70,6 +71,8 @@ fn trains_resumes_and_the_run_generates() {
         "sad",
         "--steps",
         "3",
+        "--device",
+        "flex",
         "-o",
         bvh.to_str().unwrap(),
         "--json",
@@ -102,4 +105,7 @@ fn bad_config_and_missing_dataset_are_named_errors() {
     assert!(!bad.status.success());
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(err.contains("bad.toml") && err.contains("batchsize"), "{err}");
+    let twice = ohgesture(&["train", "--data", &data, "-o", out.to_str().unwrap(), "--device", "flex,flex"]);
+    let err = String::from_utf8_lossy(&twice.stderr);
+    assert!(!twice.status.success() && err.contains("flex is listed twice"), "{err}");
 }

@@ -3,7 +3,7 @@ use crate::{Options, Unconditional};
 /// The denoiser of one window with its conditions, as the sampler sees it. With guidance γ ≠ 1 the
 /// conditional and unconditional passes run as one batch of two and are blended with `diffusion::guide`.
 pub struct Guided<'a> {
-    net: &'a model::Denoiser,
+    net: &'a dyn model::Predictor,
     workspace: model::Workspace,
     batch: usize,
     gamma: f32,
@@ -20,7 +20,7 @@ pub struct Guided<'a> {
 }
 
 impl<'a> Guided<'a> {
-    pub fn new(net: &'a model::Denoiser, opts: &Options, frames: usize) -> Result<Self, crate::Error> {
+    pub fn new(net: &'a dyn model::Predictor, opts: &Options, frames: usize) -> Result<Self, crate::Error> {
         let batch = if opts.guidance == 1.0 { 1 } else { 2 };
         let mut style = opts.emotion.clone();
         let mut uncond = vec![false];
@@ -36,7 +36,7 @@ impl<'a> Guided<'a> {
                 }
             }
         }
-        let features = net.weights.config.network.features;
+        let features = net.config().network.features;
         Ok(Self {
             net,
             workspace: model::Workspace::default(),
@@ -57,7 +57,7 @@ impl<'a> Guided<'a> {
     /// Sets the window's conditions: audio `(frames, dim)`, text `(frames, dim)` and the seed, normalised
     /// `(seed_frames, features)` row-major.
     pub fn set_window(&mut self, audio: &[f32], text: &Option<Vec<f32>>, seed_frames_major: &[f32]) {
-        let features = self.net.weights.config.network.features;
+        let features = self.net.config().network.features;
         let seed_frames = seed_frames_major.len() / features;
         let mut seed = vec![0f32; seed_frames_major.len()];
         for f in 0..seed_frames {
@@ -91,7 +91,7 @@ impl diffusion::Denoiser for Guided<'_> {
             text: self.text.as_deref(),
             mask_local: None,
         };
-        self.net.forward(&inputs, &self.uncond, &mut self.workspace, &mut self.out)?;
+        self.net.predict(&inputs, &self.uncond, &mut self.workspace, &mut self.out)?;
         x0.copy_from_slice(&self.out[..n]);
         if self.batch == 2 {
             diffusion::guide(x0, &self.out[n..], self.gamma);

@@ -102,7 +102,7 @@ fn input_error(name: &'static str, message: String) -> Error {
 
 /// Generates `cond.frames` frames of normalised motion `(frames, features)`, row-major.
 pub fn generate(
-    net: &model::Denoiser,
+    net: &dyn model::Predictor,
     cond: &Conditions<'_>,
     opts: &Options,
     progress: impl FnMut(Progress),
@@ -112,13 +112,13 @@ pub fn generate(
 
 /// [`generate`], giving up with [`Error::Deadline`] instead of starting a window after `deadline`.
 pub fn generate_before(
-    net: &model::Denoiser,
+    net: &dyn model::Predictor,
     cond: &Conditions<'_>,
     opts: &Options,
     deadline: Option<Instant>,
     mut progress: impl FnMut(Progress),
 ) -> Result<Vec<f32>, Error> {
-    let config = &net.weights.config;
+    let config = net.config();
     let plan = WindowPlan::new(cond.frames, config.network.frames, config.network.seed_frames)?;
     check_conditions(config, cond)?;
     let mut session = Session::new(net, opts)?;

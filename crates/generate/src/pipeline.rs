@@ -9,7 +9,7 @@
 use crate::{input_error, parse_emotion, Conditions, Error, Options, Progress, Session, Unconditional};
 use audio::wavlm::WavLm;
 use diffusion::Sampler;
-use model::{Checkpoint, Denoiser, ModelConfig, Variant};
+use model::{Checkpoint, DeviceSpec, ModelConfig, Predictor, Variant};
 use motion::features::layout::DIMS;
 use motion::features::{decode, encode_bvh, DecodeOptions, FrameRate};
 use motion::stats::Stats;
@@ -111,7 +111,7 @@ pub struct Generated {
 
 /// A checkpoint, its statistics and its speech encoder, ready to generate again and again.
 pub struct Generator {
-    net: Denoiser,
+    net: Box<dyn Predictor>,
     stats: Stats,
     encoder: Option<SpeechEncoder>,
     source: PathBuf,
@@ -122,6 +122,17 @@ impl Generator {
     /// folder's `stats.safetensors`. The acoustic encoder is built in; WavLM checkpoints need
     /// [`Generator::with_wavlm`] before they can encode speech.
     pub fn load(checkpoint: &Path, variant: Option<Variant>, stats: Option<&Path>) -> Result<Self, Error> {
+        Self::load_on(checkpoint, variant, stats, DeviceSpec::Cpu)
+    }
+
+    /// [`Generator::load`] with the network on `device` (`cpu`, or a burn device in a build with
+    /// the `burn` feature: the reference network, e.g. on a GPU).
+    pub fn load_on(
+        checkpoint: &Path,
+        variant: Option<Variant>,
+        stats: Option<&Path>,
+        device: DeviceSpec,
+    ) -> Result<Self, Error> {
         let ckpt = Checkpoint::load(checkpoint, variant)?;
         let Some(stats_path) = stats.map(Path::to_path_buf).or(ckpt.stats.clone()) else {
             return Err(input_error(
@@ -152,7 +163,7 @@ impl Generator {
             ));
         }
         let encoder = (ckpt.config.audio.encoder == "acoustic").then_some(SpeechEncoder::Acoustic);
-        Ok(Self { net: ckpt.denoiser()?, stats, encoder, source: checkpoint.to_path_buf() })
+        Ok(Self { net: ckpt.predictor(device)?, stats, encoder, source: checkpoint.to_path_buf() })
     }
 
     /// Gives a WavLM checkpoint its speech encoder.
@@ -162,11 +173,11 @@ impl Generator {
     }
 
     pub fn config(&self) -> &ModelConfig {
-        &self.net.weights.config
+        self.net.config()
     }
 
-    pub fn denoiser(&self) -> &Denoiser {
-        &self.net
+    pub fn predictor(&self) -> &dyn Predictor {
+        self.net.as_ref()
     }
 
     pub fn stats(&self) -> &Stats {
@@ -307,7 +318,8 @@ impl Generator {
         let audio = self.network_audio(speech)?;
         let cond = Conditions { frames: speech.frames, audio: &audio, audio_dim: speech.dim, text };
         let started = Instant::now();
-        let normalised = crate::generate_before(&self.net, &cond, &opts, settings.deadline, &mut progress)?;
+        let normalised =
+            crate::generate_before(self.net.as_ref(), &cond, &opts, settings.deadline, &mut progress)?;
         Ok(Generated {
             normalised,
             frames: speech.frames,
@@ -344,7 +356,7 @@ impl Generator {
         let opts = self.options(settings)?;
         Ok(Stream {
             generator: self,
-            session: Session::new(&self.net, &opts)?,
+            session: Session::new(self.net.as_ref(), &opts)?,
             samples: vec![],
             emitted: 0,
             deadline: settings.deadline,

@@ -23,8 +23,8 @@ pub struct Session<'a> {
 
 impl<'a> Session<'a> {
     /// Checks `opts` against the network and prepares the first window.
-    pub fn new(net: &'a model::Denoiser, opts: &Options) -> Result<Self, Error> {
-        let config = &net.weights.config;
+    pub fn new(net: &'a dyn model::Predictor, opts: &Options) -> Result<Self, Error> {
+        let config = net.config();
         check_options(config, opts)?;
         let n = &config.network;
         Ok(Self {

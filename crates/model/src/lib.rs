@@ -6,18 +6,23 @@
 //! * [`Weights`] → [`Denoiser`]: the batched CPU forward pass on weights packed at load time
 //!   (the [`kernels`] crate: AVX-512 or AVX2 tiles, the `gemm` crate elsewhere), its threads spinning
 //!   through a pass ([`team`]), buffers reused through a [`Workspace`].
-//! * `gpu` (cargo feature `wgpu`): the same network in burn tensor operations on a wgpu adapter.
+//! * [`net`] (cargo feature `burn`; `wgpu` adds the GPU backend): the network as burn modules, the
+//!   reference definition that the CPU paths are tested against, for training and inference on any
+//!   burn device.
 
 pub mod attention;
+mod batch;
 pub mod checkpoint;
 mod config;
 mod denoiser;
+mod device;
 mod error;
-#[cfg(feature = "wgpu")]
-pub mod gpu;
 mod init;
 mod input_arrays;
 mod linear;
+#[cfg(feature = "burn")]
+pub mod net;
+mod predictor;
 mod tensor;
 mod weights;
 
@@ -25,11 +30,14 @@ mod weights;
 pub use kernels;
 pub use kernels::team;
 
+pub use batch::Batch;
 pub use checkpoint::Checkpoint;
 pub use config::{Audio, ModelConfig, Network, Text, Variant, EMOTIONS};
 pub use denoiser::{Denoiser, Inputs, Workspace};
+pub use device::DeviceSpec;
 pub use error::{Error, Result};
 pub use init::{rotary_inv_freq, timestep_table};
 pub use input_arrays::InputArrays;
+pub use predictor::{open_predictor, Predictor};
 pub use tensor::{Tensor, TensorMap};
 pub use weights::{EncoderLayer, LayerNorm, Linear, Weights};

@@ -28,14 +28,30 @@ impl Linear {
     /// From a PyTorch `[out, in]` weight and its bias.
     fn from_torch(weight: Tensor, bias: Tensor) -> Self {
         let (d_out, d_in) = (weight.shape[0], weight.shape[1]);
-        let ld = d_out + ROW_PAD;
-        let mut w = vec![0.0; d_in * ld];
+        let mut rows = vec![0.0; d_in * d_out];
         for (o, row) in weight.data.chunks_exact(d_in).enumerate() {
             for (i, &v) in row.iter().enumerate() {
-                w[i * ld + o] = v;
+                rows[i * d_out + o] = v;
             }
         }
-        Self { d_in, d_out, ld, w, b: bias.data, panels: None }
+        Self::from_rows(d_in, rows, bias.data)
+    }
+
+    /// From `w` `[d_in, d_out]` row-major without padding (burn's layout) and the bias `[d_out]`.
+    pub fn from_rows(d_in: usize, w: Vec<f32>, b: Vec<f32>) -> Self {
+        let d_out = b.len();
+        assert_eq!(w.len(), d_in * d_out, "a [{d_in}, {d_out}] weight");
+        let ld = d_out + ROW_PAD;
+        let mut padded = vec![0.0; d_in * ld];
+        for (dst, src) in padded.chunks_exact_mut(ld).zip(w.chunks_exact(d_out)) {
+            dst[..d_out].copy_from_slice(src);
+        }
+        Self { d_in, d_out, ld, w: padded, b, panels: None }
+    }
+
+    /// `w` `[d_in, d_out]` row-major without the row padding.
+    pub fn rows(&self) -> Vec<f32> {
+        self.w.chunks(self.ld).take(self.d_in).flat_map(|row| &row[..self.d_out]).copied().collect()
     }
 }
 

@@ -1,18 +1,21 @@
-//! One training step (forward tape, backward, AdamW) at the published DSG configuration (latent 256,
-//! 8 layers, 88 frames, audio 1024) at batch 32, and at a small configuration at batch 8.
+//! One training step (forward, backward, AdamW) at the published DSG configuration (latent 256,
+//! 8 layers, 88 frames, audio 1024), and at a small configuration at batch 8, on each device of
+//! `OHGESTURE_BENCH_DEVICES` (default `cpu`; e.g. `cpu,flex`, or `wgpu` in a `--features wgpu` build)
+//! at each batch of `OHGESTURE_BENCH_BATCHES` (default `32`; e.g. `32,256`).
 //! Throughput: samples per second = batch / step time; FLOPs ≈ 3 × `Weights::flops(frames)` per sample.
+//! A step on a GPU ends when its loss is read back, so the time is the device's, not the queue's.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use model::{ModelConfig, Variant, Weights};
-use train::{backward, huber_loss, params, AdamW, AdamWConfig, Batch, Scratch, SplitMix, Tape};
+use model::{DeviceSpec, ModelConfig, Variant, Weights};
+use train::{engine, AdamW, AdamWConfig, Batch, SplitMix};
 
 fn values(rng: &mut SplitMix, n: usize) -> Vec<f32> {
     (0..n).map(|_| (rng.unit() * 2.0 - 1.0) as f32).collect()
 }
 
-fn bench_config(c: &mut Criterion, name: &str, config: ModelConfig, batch: usize) {
+fn bench_config(c: &mut Criterion, name: &str, config: ModelConfig, batch: usize, device: DeviceSpec) {
     let n = config.network.clone();
-    let mut weights = Weights::init(config.clone(), 0);
+    let weights = Weights::init(config.clone(), 0);
     let mut rng = SplitMix::new(1, 0, 0);
     let f = n.frames;
     let x_t = values(&mut rng, batch * f * n.features);
@@ -35,34 +38,48 @@ fn bench_config(c: &mut Criterion, name: &str, config: ModelConfig, batch: usize
         keep_style: &keep,
         keep_seed: &keep,
     };
-    let (mut tape, mut scratch, mut grads) =
-        (Tape::default(), Scratch::default(), params::zeros_like(&weights));
-    let mut optimizer = AdamW::new(&weights);
     let adamw = AdamWConfig { lr: 3e-5, betas: [0.9, 0.999], eps: 1e-8, weight_decay: 0.0 };
-    let mut d_out = vec![0.0; x0.len()];
     let gflop = 3.0 * weights.flops(f) * batch as f64 / 1e9;
-    eprintln!("{name}: {gflop:.1} GFLOP per step (3 × forward)");
+    let optimizer = AdamW::new(&weights);
+    let mut engine = match engine::open(&[device], weights, optimizer) {
+        Ok(engine) => engine,
+        Err(e) => return eprintln!("skipping {device}/{name}: {e}"),
+    };
+    eprintln!("{device}/{name}: {gflop:.1} GFLOP per step (3 × forward)");
     let mut group = c.benchmark_group("train_step");
     group.sample_size(10).throughput(Throughput::Elements(batch as u64));
-    group.bench_function(name, |bench| {
-        bench.iter(|| {
-            let out = tape.forward(&weights, &b);
-            huber_loss(out, &x0, batch, &mut d_out);
-            backward(&weights, &b, &tape, &d_out, &mut grads, &mut scratch);
-            optimizer.update(&adamw, &mut weights, &mut grads);
-        })
+    group.bench_function(format!("{device}/{name}"), |bench| {
+        bench.iter(|| engine.step(&b, &x0, &adamw).expect("a finite loss"))
     });
     group.finish();
 }
 
+/// The comma-separated values of the environment variable `name`, or `default`.
+fn listed<T: std::str::FromStr>(name: &str, default: &str) -> Vec<T>
+where
+    T::Err: std::fmt::Display,
+{
+    let list = std::env::var(name).unwrap_or_else(|_| default.to_string());
+    list.split(',').map(|s| s.trim().parse().unwrap_or_else(|e| panic!("{name}: {s:?}: {e}"))).collect()
+}
+
 fn steps(c: &mut Criterion) {
-    bench_config(c, "dsg_published_b32", ModelConfig::published(Variant::Dsg), 32);
+    let devices: Vec<DeviceSpec> = listed("OHGESTURE_BENCH_DEVICES", "cpu");
+    let batches: Vec<usize> = listed("OHGESTURE_BENCH_BATCHES", "32");
+    for &device in &devices {
+        for &batch in &batches {
+            let config = ModelConfig::published(Variant::Dsg);
+            bench_config(c, &format!("dsg_published_b{batch}"), config, batch, device);
+        }
+    }
     let mut small = ModelConfig::published(Variant::Ohgesture);
     let n = &mut small.network;
     (n.latent, n.layers, n.ff, n.heads, n.local_heads, n.style_latent, n.audio_latent) =
         (64, 2, 128, 4, 4, 16, 32);
     (small.audio.dim, small.text.dim) = (57, 300);
-    bench_config(c, "ohgesture_small_b8", small, 8);
+    for &device in &devices {
+        bench_config(c, "ohgesture_small_b8", small.clone(), 8, device);
+    }
 }
 
 criterion_group!(benches, steps);

@@ -9,9 +9,9 @@ use rayon::prelude::*;
 use crate::attention::{rotate, self_attention_backward, Local};
 use crate::ops::{add_column_sums, gelu_back, grow, layer_norm_back, linear_back, linear_grad, silu_back};
 use crate::params::zero;
-use crate::tape::{Batch, Tape};
+use crate::tape::Tape;
 use model::kernels::{Mat, MatMut};
-use model::Weights;
+use model::{Batch, Weights};
 
 /// Scratch buffers of the backward pass, reused from batch to batch.
 #[derive(Default)]

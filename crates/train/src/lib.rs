@@ -1,6 +1,12 @@
-//! Training of the DiffuseStyleGesture / OHGesture denoiser on the CPU, without an autodiff framework: a
-//! forward pass that records what it needs ([`Tape`]), a hand-written backward pass ([`backward()`]) over
-//! the same [`model::Weights`], the diffusion loss of PEERS.md §B, AdamW, and resumable run folders.
+//! Training of the DiffuseStyleGesture / OHGesture denoiser: the diffusion loss of PEERS.md §B, AdamW and
+//! resumable run folders, over one of two [`Engine`]s ([`engine::open`]):
+//!
+//! * the CPU: a forward pass that records what it needs ([`Tape`]) and a hand-written backward pass
+//!   ([`backward()`]) over [`model::Weights`], on the workspace's own kernels;
+//! * burn (cargo feature `burn`; `wgpu` for GPUs): the reference network `model::net::Net` with burn's
+//!   autodiff and AdamW, on one device or the batch split across several.
+//!
+//! Both save the same checkpoint (weights and AdamW moments by tensor name), so a run moves between them.
 //!
 //! * [`WindowSource`]: what a dataset implements; [`InMemoryWindows`] holds windows in memory.
 //! * [`train()`]: the training loop with checkpoints, validation, logs and exact resume; the run folder
@@ -11,7 +17,8 @@
 //! use std::sync::atomic::AtomicBool;
 //! let config = train::TrainConfig::read("train.toml".as_ref())?;
 //! let stop = AtomicBool::new(false); // set by a Ctrl-C handler: save and return
-//! let opts = train::TrainOptions { resume: false, init: None, stats: None, stop: &stop };
+//! let devices = [model::DeviceSpec::Cpu];
+//! let opts = train::TrainOptions { resume: false, init: None, stats: None, stop: &stop, devices: &devices };
 //! let summary = train::train(data, valid, &config, "RUN".as_ref(), opts, &mut |p| {
 //!     println!("step {}/{}: loss {:.4} ({:.1} samples/s)", p.step, p.steps, p.loss, p.samples_per_s)
 //! })?;
@@ -24,9 +31,12 @@ mod attention;
 mod backward;
 mod batcher;
 mod config;
+pub mod engine;
 mod error;
 pub mod log;
 mod loss;
+#[cfg(feature = "burn")]
+mod on_burn;
 mod ops;
 pub mod params;
 mod plot;
@@ -39,9 +49,11 @@ mod window;
 pub use adamw::{AdamW, AdamWConfig};
 pub use backward::{backward, Scratch};
 pub use config::TrainConfig;
+pub use engine::Engine;
 pub use error::{Error, Result};
 pub use loss::{forward_process, huber_loss, noisy};
+pub use model::Batch;
 pub use rng::{epoch_order, SplitMix, StepRng};
-pub use tape::{Batch, Tape};
+pub use tape::Tape;
 pub use trainer::{train, Progress, Summary, TrainOptions};
 pub use window::{InMemoryWindows, WindowDims, WindowRef, WindowSource};

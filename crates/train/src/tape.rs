@@ -9,30 +9,7 @@ use crate::attention::{rotate, Local};
 use crate::ops::{grow, layer_norm_saved, residual};
 use model::attention::self_attention;
 use model::kernels::{gelu, silu, Mat, MatMut};
-use model::Weights;
-
-/// One training batch. `B` = batch, `F` = the network's frames.
-#[derive(Clone, Copy)]
-pub struct Batch<'a> {
-    pub batch: usize,
-    /// Noisy motion x_t, `(B, F, features)`.
-    pub x_t: &'a [f32],
-    /// Diffusion timestep per sample, below the timestep table size.
-    pub t: &'a [usize],
-    /// Seed motion per sample, flattened feature-major (`(B, features, seed_frames)`: `d·seed_frames + f`).
-    pub seed: &'a [f32],
-    /// Emotion weights, `(B, emotions)`.
-    pub style: &'a [f32],
-    /// Audio features, `(B, F, audio_dim)`.
-    pub audio: &'a [f32],
-    /// Word vectors, `(B, F, text_dim)`; used by text variants only.
-    pub text: Option<&'a [f32]>,
-    /// Condition dropout (PEERS.md §A.3), per sample: false zeroes the emotion embedding at its output
-    /// (bias included).
-    pub keep_style: &'a [bool],
-    /// False zeroes the seed at the input of its Linear (its bias survives).
-    pub keep_seed: &'a [bool],
-}
+use model::{Batch, Weights};
 
 /// What one encoder layer keeps for the backward pass (rows = B·tokens).
 #[derive(Default)]

@@ -10,15 +10,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use crate::batcher::Batcher;
+use crate::engine::{self, Engine};
 use crate::log::{self, LogEntry};
 use crate::run_dir::{self, Saved, LOG_FILE, PLOT_FILE};
 use crate::window::WindowSource;
-use crate::{
-    backward, epoch_order, huber_loss, params, plot, AdamW, Error, Result, Scratch, StepRng, Tape,
-    TrainConfig,
-};
+use crate::{epoch_order, plot, AdamW, Error, Result, StepRng, TrainConfig};
 use model::checkpoint::STATS_FILE;
-use model::{Checkpoint, ModelConfig, Weights};
+use model::{Checkpoint, DeviceSpec, ModelConfig, Weights};
 
 /// How a run starts.
 pub struct TrainOptions<'a> {
@@ -31,6 +29,9 @@ pub struct TrainOptions<'a> {
     pub stats: Option<&'a Path>,
     /// Set (e.g. by Ctrl-C) to save a checkpoint at the current step and return.
     pub stop: &'a AtomicBool,
+    /// Where the steps run: `[DeviceSpec::Cpu]` (the hand-written tape), or burn devices, the batch
+    /// split across them (cargo feature `burn`). A checkpoint written on one resumes on any other.
+    pub devices: &'a [DeviceSpec],
 }
 
 /// Reported after every logged step.
@@ -85,6 +86,8 @@ pub fn train(
     std::fs::create_dir_all(run_dir).map_err(|e| Error::io(run_dir, e))?;
     let stats = stats_bytes(&opts, run_dir, &config.model)?;
     let (weights, optimizer, entries) = start(&config, run_dir, &opts)?;
+    let first_step = optimizer.step;
+    let engine = engine::open(opts.devices, weights, optimizer)?;
     let mut run = Run {
         data,
         valid,
@@ -95,13 +98,8 @@ pub fn train(
         per_epoch,
         order: (u64::MAX, Vec::new()),
         batcher: Batcher::default(),
-        tape: Tape::default(),
-        scratch: Scratch::default(),
-        grads: params::zeros_like(&weights),
-        d_out: Vec::new(),
-        first_step: optimizer.step,
-        weights,
-        optimizer,
+        first_step,
+        engine,
         entries,
         last: (None, None),
     };
@@ -120,13 +118,8 @@ struct Run<'a> {
     /// The epoch whose window order `order.1` is.
     order: (u64, Vec<usize>),
     batcher: Batcher,
-    tape: Tape,
-    scratch: Scratch,
-    grads: Weights,
-    d_out: Vec<f32>,
     first_step: u64,
-    weights: Weights,
-    optimizer: AdamW,
+    engine: Box<dyn Engine>,
     entries: Vec<LogEntry>,
     /// The last training and validation losses.
     last: (Option<f64>, Option<f64>),
@@ -140,14 +133,14 @@ impl Run<'_> {
             self.save()?;
         }
         let mut timer = (Instant::now(), 0usize);
-        while self.optimizer.step < c.steps {
+        while self.engine.steps() < c.steps {
             if stop.load(Ordering::SeqCst) {
                 self.save()?;
                 return Ok(self.summary(true));
             }
             let loss = self.step()?;
             timer.1 += c.batch;
-            let done = self.optimizer.step;
+            let done = self.engine.steps();
             let valid_loss = if self.valid.is_some() && done.is_multiple_of(c.valid_every) {
                 Some(self.validation()?)
             } else {
@@ -168,7 +161,7 @@ impl Run<'_> {
 
     fn summary(&self, stopped: bool) -> Summary {
         let (loss, valid_loss) = self.last;
-        let (first_step, step, model) = (self.first_step, self.optimizer.step, self.config.model.clone());
+        let (first_step, step, model) = (self.first_step, self.engine.steps(), self.config.model.clone());
         Summary { first_step, step, loss, valid_loss, stopped, model }
     }
 
@@ -183,8 +176,9 @@ impl Run<'_> {
 
     /// Writes the checkpoint of the current step, the log and the loss curve.
     fn save(&self) -> Result<()> {
-        let (weights, optimizer, config, stats) = (&self.weights, &self.optimizer, self.config, self.stats);
-        run_dir::save(self.run_dir, &Saved { step: optimizer.step, weights, optimizer, config, stats })?;
+        let ((weights, optimizer), config, stats) = (self.engine.state(), self.config, self.stats);
+        let saved = Saved { step: optimizer.step, weights: &weights, optimizer: &optimizer, config, stats };
+        run_dir::save(self.run_dir, &saved)?;
         log::write(&self.run_dir.join(LOG_FILE), &self.entries)?;
         plot::write(&self.run_dir.join(PLOT_FILE), &self.entries)
     }
@@ -192,7 +186,7 @@ impl Run<'_> {
     /// One optimiser step on the next batch of the epoch's order; returns its loss (before the update).
     fn step(&mut self) -> Result<f64> {
         let c = self.config;
-        let step = self.optimizer.step;
+        let step = self.engine.steps();
         let epoch = step / self.per_epoch;
         if self.order.0 != epoch {
             self.order = (epoch, epoch_order(c.seed, epoch, self.data.len()));
@@ -202,15 +196,7 @@ impl Run<'_> {
         let mut rng = StepRng::train(c.seed, step);
         self.batcher.fill(self.data, indices, &c.model, &self.schedule, c.cond_mask_prob, &mut rng)?;
         let batch = self.batcher.view(&c.model);
-        let out = self.tape.forward(&self.weights, &batch);
-        self.d_out.resize(out.len(), 0.0);
-        let loss = huber_loss(out, &self.batcher.x0, batch.batch, &mut self.d_out);
-        if !loss.is_finite() {
-            return Err(Error::NonFinite { step: step + 1, loss });
-        }
-        backward(&self.weights, &batch, &self.tape, &self.d_out, &mut self.grads, &mut self.scratch);
-        self.optimizer.update(&c.adamw(), &mut self.weights, &mut self.grads);
-        Ok(loss)
+        self.engine.step(&batch, &self.batcher.x0, &c.adamw())
     }
 
     /// Mean loss over the first `valid_windows` validation windows, with the fixed t and ε of
@@ -224,9 +210,7 @@ impl Run<'_> {
             let mut rng = StepRng::valid(c.seed, (first / c.batch) as u64);
             self.batcher.fill(valid, &indices, &c.model, &self.schedule, 0.0, &mut rng)?;
             let batch = self.batcher.view(&c.model);
-            let out = self.tape.forward(&self.weights, &batch);
-            self.d_out.resize(out.len(), 0.0);
-            total += huber_loss(out, &self.batcher.x0, batch.batch, &mut self.d_out) * indices.len() as f64;
+            total += self.engine.loss(&batch, &self.batcher.x0)? * indices.len() as f64;
             first += indices.len();
         }
         Ok(total / count.max(1) as f64)

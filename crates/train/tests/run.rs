@@ -4,61 +4,16 @@
 
 mod common;
 
-use common::tiny;
+use common::{config, tiny, windows};
 use model::checkpoint::MODEL_FILE;
-use model::{Checkpoint, Denoiser, Inputs, ModelConfig, Variant, Workspace};
+use model::{Checkpoint, Denoiser, Inputs, Variant, Workspace};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use train::run_dir::{self, OPTIMIZER_FILE};
 use train::{train, InMemoryWindows, Progress, TrainConfig, TrainOptions, WindowDims, WindowSource};
 
-/// `count` windows of smooth, distinct motion with matching audio and text, emotions cycling.
-fn windows(model: &ModelConfig, count: usize) -> InMemoryWindows {
-    let n = &model.network;
-    let text_dim = model.variant.has_text().then_some(model.text.dim);
-    let dims = WindowDims {
-        frames: n.frames,
-        features: n.features,
-        audio_dim: model.audio.dim,
-        text_dim,
-        emotions: model.styles(),
-    };
-    let mut w = InMemoryWindows::new(dims);
-    for k in 0..count {
-        let phase = k as f32 * 1.7;
-        let motion: Vec<f32> = (0..n.frames * n.features)
-            .map(|i| {
-                let (f, c) = ((i / n.features) as f32, (i % n.features) as f32);
-                (0.15 * f * (1.0 + 0.1 * c) + phase + c).sin()
-            })
-            .collect();
-        let audio: Vec<f32> =
-            (0..n.frames * model.audio.dim).map(|i| ((i as f32) * 0.37 + phase).cos()).collect();
-        let text: Option<Vec<f32>> =
-            text_dim.map(|d| (0..n.frames * d).map(|i| ((i as f32) * 0.11 - phase).sin()).collect());
-        w.push(&motion, &audio, text.as_deref(), k % model.styles()).unwrap();
-    }
-    w
-}
-
-fn config(variant: Variant, steps: u64) -> TrainConfig {
-    TrainConfig {
-        lr: 2e-3,
-        batch: 4,
-        steps,
-        seed: 3,
-        checkpoint_every: 4,
-        keep_last: 2,
-        valid_every: 3,
-        valid_windows: 3,
-        log_every: 1,
-        model: tiny(variant),
-        ..TrainConfig::default()
-    }
-}
-
 fn options(stop: &AtomicBool) -> TrainOptions<'_> {
-    TrainOptions { resume: false, init: None, stats: None, stop }
+    TrainOptions { resume: false, init: None, stats: None, stop, devices: &[model::DeviceSpec::Cpu] }
 }
 
 fn run(

@@ -138,6 +138,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         init: None,
         steps: None,
         minutes: plan.minutes,
+        device: super::train::Devices(vec![model::DeviceSpec::Cpu]),
         json: false,
     };
     let _ = std::fs::remove_dir_all(&run_dir);

@@ -101,6 +101,10 @@ pub struct GenerateArgs {
     /// Where to write the BVH (atomically).
     #[arg(short, long)]
     output: PathBuf,
+    /// Where the network runs: cpu (the hand-written network), or a burn device in a build with
+    /// `--features burn` (flex) or `--features wgpu` (wgpu, wgpu:N).
+    #[arg(long, default_value = "cpu")]
+    device: model::DeviceSpec,
     /// Print a summary (frames, seconds, steps, real-time factor) as JSON on stdout.
     #[arg(long)]
     json: bool,
@@ -108,7 +112,7 @@ pub struct GenerateArgs {
 
 pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     let started = Instant::now();
-    let generator = Generator::load(&args.checkpoint, args.variant, args.stats.as_deref())?;
+    let generator = Generator::load_on(&args.checkpoint, args.variant, args.stats.as_deref(), args.device)?;
     let generator = match (&args.audio, &args.wavlm) {
         (Some(_), Some(weights)) if generator.needs_wavlm() => {
             generator.with_wavlm(super::audio::load_wavlm(weights, None)?)

@@ -2,7 +2,7 @@
 
 use anyhow::{bail, Context};
 use clap::Args;
-use model::{Checkpoint, InputArrays, Variant, Workspace};
+use model::{Checkpoint, DeviceSpec, InputArrays, Variant, Workspace};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -24,28 +24,13 @@ pub struct DenoiseArgs {
     /// Where to write `out` (x̂0 with the condition) and `out_uncond` (x̂0 with seed and emotion masked, c∅).
     #[arg(short, long)]
     output: PathBuf,
-    /// Where the network runs: cpu, or wgpu (the first GPU adapter; in a build with `--features wgpu`).
+    /// Where the network runs: cpu (the hand-written network), flex (burn's CPU backend, the reference
+    /// network; a build with `--features burn`), wgpu or wgpu:N (a GPU; `--features wgpu`).
     #[arg(long, default_value = "cpu")]
-    device: Device,
+    device: DeviceSpec,
     /// Print a JSON summary on stdout.
     #[arg(long)]
     json: bool,
-}
-
-/// A device for the network.
-#[derive(Clone, Copy, clap::ValueEnum)]
-enum Device {
-    Cpu,
-    Wgpu,
-}
-
-impl Device {
-    fn name(self) -> &'static str {
-        match self {
-            Device::Cpu => "cpu",
-            Device::Wgpu => "wgpu",
-        }
-    }
 }
 
 #[derive(Args)]
@@ -73,49 +58,26 @@ pub struct ConvertArgs {
 pub fn denoise(args: DenoiseArgs) -> anyhow::Result<()> {
     let ckpt = Checkpoint::load(&args.checkpoint, args.variant)?;
     let variant = ckpt.config.variant;
-    let net = ckpt.denoiser()?;
+    let net = ckpt.predictor(args.device)?;
     let arrays = InputArrays::read_npz(&args.inputs)?;
     let batch = arrays.batch();
     let pair = arrays.doubled();
     let uncond: Vec<bool> = (0..2 * batch).map(|i| i >= batch).collect();
     let start = Instant::now();
-    let out = match args.device {
-        Device::Cpu => {
-            let mut out = vec![0f32; pair.x.len()];
-            net.forward(&pair.inputs(), &uncond, &mut Workspace::default(), &mut out).map(|()| out)
-        }
-        Device::Wgpu => gpu_forward(&net, &pair, &uncond)?,
-    }
-    .with_context(|| format!("{}: inputs do not fit the {variant} network", args.inputs.display()))?;
+    let mut out = vec![0f32; pair.x.len()];
+    net.predict(&pair.inputs(), &uncond, &mut Workspace::default(), &mut out)
+        .with_context(|| format!("{}: inputs do not fit the {variant} network", args.inputs.display()))?;
     let ms = start.elapsed().as_secs_f64() * 1e3;
     let (cond, null) = out.split_at(arrays.x.len());
     write_npz(&args.output, &arrays.shape, &[("out", cond), ("out_uncond", null)])?;
     if args.json {
         let summary = serde_json::json!({
-            "variant": variant.to_string(), "device": args.device.name(), "batch": batch, "frames": arrays.shape.last(),
+            "variant": variant.to_string(), "device": args.device.to_string(), "batch": batch, "frames": arrays.shape.last(),
             "output": args.output, "arrays": ["out", "out_uncond"], "milliseconds": ms,
         });
         println!("{summary}");
     }
     Ok(())
-}
-
-/// The pass on wgpu's default adapter, where this build has the `wgpu` feature.
-fn gpu_forward(
-    net: &model::Denoiser,
-    pair: &InputArrays,
-    uncond: &[bool],
-) -> anyhow::Result<model::Result<Vec<f32>>> {
-    #[cfg(feature = "wgpu")]
-    {
-        let gpu = model::gpu::GpuDenoiser::on_default_adapter(&net.weights)?;
-        Ok(gpu.forward(&pair.inputs(), uncond))
-    }
-    #[cfg(not(feature = "wgpu"))]
-    {
-        let _ = (net, pair, uncond);
-        bail!("--device wgpu: this ohgesture was built without the GPU network (cargo build --release --features wgpu)")
-    }
 }
 
 /// Writes f32 arrays of one shape as an uncompressed `.npz`, atomically.

@@ -65,6 +65,10 @@ pub struct ServeArgs {
     /// Word vectors for uploaded transcripts (text-conditioned checkpoints).
     #[arg(long)]
     vectors: Option<PathBuf>,
+    /// Where the network runs: cpu (the hand-written network), or a burn device in a build with
+    /// `--features burn` (flex) or `--features wgpu` (wgpu, wgpu:N).
+    #[arg(long, default_value = "cpu")]
+    device: model::DeviceSpec,
     /// Where to listen; port 0 picks a free port.
     #[arg(long, default_value = "127.0.0.1:8080")]
     addr: SocketAddr,
@@ -110,7 +114,7 @@ pub fn view(args: ViewArgs) -> anyhow::Result<()> {
 }
 
 pub fn serve(args: ServeArgs) -> anyhow::Result<()> {
-    let generator = Generator::load(&args.checkpoint, args.variant, args.stats.as_deref())?;
+    let generator = Generator::load_on(&args.checkpoint, args.variant, args.stats.as_deref(), args.device)?;
     let generator = match &args.wavlm {
         Some(weights) => generator.with_wavlm(super::audio::load_wavlm(weights, None)?),
         None if generator.needs_wavlm() => {

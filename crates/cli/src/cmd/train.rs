@@ -22,6 +22,7 @@ the rest (train.toml: lr, batch, steps, ... and [model.network]).
 Examples:
   ohgesture train --data dataset/ -o run/ --config train.toml
   ohgesture train --data dataset/ -o run/ --resume
+  ohgesture train --data dataset/ -o run/ --resume --device wgpu:0,wgpu:1
   ohgesture train --data dataset/ -o finetune/ --init model000450000.pt --steps 2000")]
 pub struct TrainArgs {
     /// The dataset folder written by `ohgesture prepare`.
@@ -45,9 +46,28 @@ pub struct TrainArgs {
     /// Stop (saving a checkpoint) after this many minutes of training.
     #[arg(long)]
     pub minutes: Option<f64>,
+    /// Where the steps run, one device or several (the batch split across them): cpu (the
+    /// hand-written network, every core), flex (burn's CPU backend, the reference network), wgpu
+    /// (the default adapter), wgpu:N (the N-th discrete GPU), e.g. `--device wgpu:0,wgpu:1`. burn
+    /// devices need a build with `--features burn` (flex) or `--features wgpu`. A run moves between
+    /// devices on --resume.
+    #[arg(long, alias = "devices", default_value = "cpu")]
+    pub device: Devices,
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+}
+
+/// `--device`: one device or a comma-separated list of them.
+#[derive(Clone, Debug)]
+pub struct Devices(pub Vec<model::DeviceSpec>);
+
+impl std::str::FromStr for Devices {
+    type Err = String;
+
+    fn from_str(list: &str) -> Result<Self, String> {
+        model::DeviceSpec::parse_list(list).map(Devices)
+    }
 }
 
 pub fn run(args: TrainArgs) -> anyhow::Result<()> {
@@ -98,7 +118,8 @@ pub fn train_dataset(
     let valid = (!valid_split.is_empty()).then_some(&valid_split as &dyn WindowSource);
     let _timer = args.minutes.map(|m| StopTimer::start(stop.clone(), Duration::from_secs_f64(m * 60.0)));
     let stats = dataset.dir().join(motion::stats::STATS_FILE);
-    let options = TrainOptions { resume: args.resume, init, stats: Some(&stats), stop };
+    let options =
+        TrainOptions { resume: args.resume, init, stats: Some(&stats), stop, devices: &args.device.0 };
     let bar = crate::progress::bar(config.steps, "training");
     let started = Instant::now();
     let mut on_step = on_step;

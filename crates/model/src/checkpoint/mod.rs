@@ -64,8 +64,18 @@ impl Checkpoint {
 
     /// The network of this checkpoint.
     pub fn denoiser(self) -> Result<Denoiser> {
+        Ok(Denoiser::new(self.weights()?))
+    }
+
+    /// The parameters of this checkpoint, checked against its configuration.
+    pub fn weights(self) -> Result<Weights> {
         let context = self.source.display().to_string();
-        Ok(Denoiser::new(Weights::from_tensors(self.tensors, self.config, &context)?))
+        Weights::from_tensors(self.tensors, self.config, &context)
+    }
+
+    /// The network of this checkpoint on `device` ([`crate::open_predictor`]).
+    pub fn predictor(self, device: crate::DeviceSpec) -> Result<Box<dyn crate::Predictor>> {
+        crate::open_predictor(self.weights()?, device)
     }
 
     /// Writes a checkpoint folder: `model.safetensors` in the peer names of the variant (DSG names for
