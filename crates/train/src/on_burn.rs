@@ -43,8 +43,8 @@ impl Burn {
         Ok(Self { net: Net::new(weights, &devices[0]), devices, moments, step: optimizer.step })
     }
 
-    /// The batch's loss (Huber on x̂0, mean over samples, frames and features) on the replica of
-    /// `device`, weighted by `share`.
+    /// The batch's loss (Huber on x̂0, mean over samples, frames and features) by `net`, on its
+    /// device, weighted by `share`.
     fn shard_loss(net: &Net, batch: &Batch<'_>, x0: &[f32], share: f32) -> Tensor<1> {
         let pred = net.forward(batch, None); // [B, F, features]
         let target = Tensor::from_data(TensorData::new(x0.to_vec(), pred.dims()), &net.device());

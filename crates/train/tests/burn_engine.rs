@@ -164,3 +164,24 @@ fn a_run_moves_from_the_cpu_to_burn_and_back() {
     let net = Checkpoint::load(moved.path(), None).unwrap().denoiser().unwrap();
     assert_eq!(net.weights.config, c.model);
 }
+
+#[test]
+fn a_run_resumed_on_flex_continues_exactly() {
+    let c = config(Variant::Dsg, 6);
+    let data = windows(&c.model, 8);
+    let (stop, flex) = (AtomicBool::new(false), [DeviceSpec::Flex]);
+    let losses = |dir: &std::path::Path, steps: &[u64]| {
+        let mut losses = Vec::new();
+        for (i, &steps) in steps.iter().enumerate() {
+            let part = TrainConfig { steps, ..c.clone() };
+            train(&data, None, &part, dir, options(&stop, i > 0, &flex), &mut |p| losses.push(p.loss))
+                .unwrap();
+        }
+        losses
+    };
+    let (straight, split) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    assert_eq!(losses(straight.path(), &[6]), losses(split.path(), &[3, 6]), "the logged losses");
+    let weights =
+        |dir: &std::path::Path| model::checkpoint::read_safetensors(&dir.join("model.safetensors")).unwrap();
+    assert!(weights(straight.path()) == weights(split.path()), "the weights after 6 steps");
+}
