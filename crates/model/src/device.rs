@@ -18,11 +18,6 @@ pub enum DeviceSpec {
 }
 
 impl DeviceSpec {
-    /// Whether the network runs on burn (anything but [`DeviceSpec::Cpu`]).
-    pub fn is_burn(self) -> bool {
-        self != DeviceSpec::Cpu
-    }
-
     /// Parses a comma-separated list such as `wgpu:0,wgpu:1`; every entry distinct, `cpu` alone.
     pub fn parse_list(list: &str) -> Result<Vec<DeviceSpec>, String> {
         let devices =
