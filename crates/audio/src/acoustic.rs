@@ -17,6 +17,7 @@ use crate::spectral::{dct2_ortho_basis, mel_filterbank, MelConfig, MelFilterbank
 use crate::{Error, Mat, Result};
 use pitch_detection::detector::mcleod::McLeodDetector;
 use pitch_detection::detector::PitchDetector;
+use std::ops::Range;
 
 pub const N_MELS: usize = 40;
 pub const N_MFCC: usize = 13;
@@ -84,18 +85,42 @@ impl AcousticEncoder {
     /// Features of a mono signal: (frames × [`ACOUSTIC_DIM`]).
     pub fn encode(&mut self, samples: &[f32]) -> Mat {
         let frames = self.n_frames(samples.len());
-        let mut out = Mat::zeros(frames, ACOUSTIC_DIM);
-        let mut power = vec![0.0; WINDOW_SAMPLES / 2 + 1];
-        let mut mel = vec![0.0; N_MELS];
-        let mut prev_db: Option<Vec<f64>> = None;
+        self.encode_frames(samples, 0, 0..frames)
+    }
+
+    /// First sample that frame `t`'s window reads (negative before the signal).
+    pub fn window_start(&self, t: usize) -> isize {
+        self.centre(t) - (WINDOW_SAMPLES / 2) as isize
+    }
+
+    /// Frames `frames` of a longer signal of which `part` holds the samples from `offset` on, exactly
+    /// as [`AcousticEncoder::encode`] computes them on the whole signal when `part` reaches past the
+    /// last frame's window (zeros past its end, as past the signal's). For a stream: each frame is
+    /// computed once, from a bounded span. Errors when `part` starts after a sample the frames read.
+    pub fn encode_part(&mut self, part: &[f32], offset: usize, frames: Range<usize>) -> Result<Mat> {
+        let first_read = self.window_start(frames.start.saturating_sub(1)).max(0) as usize;
+        if !frames.is_empty() && first_read < offset {
+            return Err(Error::Input {
+                what: format!(
+                    "acoustic frames {frames:?} read from sample {first_read}, the part starts at {offset}"
+                ),
+            });
+        }
+        Ok(self.encode_frames(part, offset as isize, frames))
+    }
+
+    /// Frames `frames` from `part`, whose first sample is sample `offset` of the signal; the onset of
+    /// the first frame compares it with the frame before, as in the whole signal.
+    fn encode_frames(&mut self, part: &[f32], offset: isize, frames: Range<usize>) -> Mat {
+        let mut out = Mat::zeros(frames.len(), ACOUSTIC_DIM);
+        let mut prev_db = match frames.start {
+            0 => None,
+            t => Some(self.mel_db(part, self.window_start(t - 1) - offset)),
+        };
         let mut window = vec![0.0f64; WINDOW_SAMPLES];
-        for t in 0..frames {
-            let centre = (t as f64 * self.sample_rate_hz as f64 / self.fps).floor() as isize;
-            let start = centre - (WINDOW_SAMPLES / 2) as isize;
-            self.stft.power_at(samples, start, &mut power);
-            self.mel.apply(&power, &mut mel);
-            let db: Vec<f64> = mel.iter().map(|&v| 10.0 * v.max(1e-10).log10()).collect();
-            let row = &mut out.data[t * ACOUSTIC_DIM..(t + 1) * ACOUSTIC_DIM];
+        for (row, t) in out.data.chunks_exact_mut(ACOUSTIC_DIM).zip(frames) {
+            let start = self.window_start(t) - offset;
+            let db = self.mel_db(part, start);
             for (dst, &v) in row[..N_MELS].iter_mut().zip(&db) {
                 *dst = v as f32;
             }
@@ -105,11 +130,7 @@ impl AcousticEncoder {
             }
             for (i, w) in window.iter_mut().enumerate() {
                 let idx = start + i as isize;
-                *w = if idx >= 0 && (idx as usize) < samples.len() {
-                    samples[idx as usize] as f64
-                } else {
-                    0.0
-                };
+                *w = if idx >= 0 && (idx as usize) < part.len() { part[idx as usize] as f64 } else { 0.0 };
             }
             let mean_square = window.iter().map(|v| v * v).sum::<f64>() / WINDOW_SAMPLES as f64;
             row[53] = (10.0 * (mean_square + 1e-10).log10()) as f32;
@@ -122,6 +143,20 @@ impl AcousticEncoder {
             prev_db = Some(db);
         }
         out
+    }
+
+    /// Sample at the centre of frame `t`: `floor(t·sr / fps)`.
+    fn centre(&self, t: usize) -> isize {
+        (t as f64 * self.sample_rate_hz as f64 / self.fps).floor() as isize
+    }
+
+    /// The log-mel bands (dB) of the window that starts at sample `start` of `part`.
+    fn mel_db(&mut self, part: &[f32], start: isize) -> Vec<f64> {
+        let mut power = vec![0.0; WINDOW_SAMPLES / 2 + 1];
+        let mut mel = vec![0.0; N_MELS];
+        self.stft.power_at(part, start, &mut power);
+        self.mel.apply(&power, &mut mel);
+        mel.iter().map(|&v| 10.0 * v.max(1e-10).log10()).collect()
     }
 
     /// McLeod pitch of one window: (f0 in Hz when voiced, clarity or 0).
@@ -177,6 +212,21 @@ mod tests {
         assert!(silent[53] < -90.0);
         let onset = (0..f.rows).max_by(|&a, &b| f.row(a)[56].total_cmp(&f.row(b)[56])).unwrap();
         assert!((19..=21).contains(&onset), "strongest onset at frame {onset}");
+    }
+
+    #[test]
+    fn parts_of_a_signal_give_the_frames_of_the_whole() {
+        let y: Vec<f32> = (0..40_000).map(|i| (i as f32 * 0.031).sin() * (i as f32 * 0.0007).cos()).collect();
+        for fps in [20.0, 60.0] {
+            let mut enc = AcousticEncoder::new(16000, fps).unwrap();
+            let whole = enc.encode(&y);
+            let (first, end) = (13, whole.rows - 2);
+            let offset = enc.window_start(first - 1) as usize;
+            let last_read = enc.window_start(end - 1) as usize + WINDOW_SAMPLES;
+            let part = enc.encode_part(&y[offset..last_read], offset, first..end).unwrap();
+            assert_eq!(part.data, whole.data[first * ACOUSTIC_DIM..end * ACOUSTIC_DIM], "{fps} fps");
+            assert!(enc.encode_part(&y[offset + 1..], offset + 1, first..end).is_err());
+        }
     }
 
     #[test]

@@ -143,6 +143,7 @@ fn decode_wav(path: &Path, limit: &DurationLimit) -> Result<Decoded> {
     if spec.channels == 0 || spec.sample_rate == 0 {
         return Err(corrupt(format!("{} channels at {} Hz in the header", spec.channels, spec.sample_rate)));
     }
+    check_claim(path, reader.duration(), &spec)?;
     limit.check(reader.duration() as u64, spec.sample_rate)?;
     let interleaved: Vec<f32> = match spec.sample_format {
         hound::SampleFormat::Float => {
@@ -171,6 +172,26 @@ fn decode_wav(path: &Path, limit: &DurationLimit) -> Result<Decoded> {
         )));
     }
     Ok(Decoded { interleaved, channels, sample_rate_hz: spec.sample_rate })
+}
+
+/// Refuses a header that claims more frames than the file could hold: a truncated file, or one written
+/// by a stream that never went back to set the data chunk's length.
+fn check_claim(path: &Path, frames: u32, spec: &hound::WavSpec) -> Result<()> {
+    let file_bytes =
+        std::fs::metadata(path).map_err(|source| Error::Io { path: path.to_owned(), source })?.len();
+    let frame_bytes = u64::from(spec.channels) * u64::from(spec.bits_per_sample.div_ceil(8)).max(1);
+    let room = file_bytes / frame_bytes;
+    if u64::from(frames) > room {
+        return Err(Error::Corrupt {
+            path: path.to_owned(),
+            what: format!(
+                "the WAV header claims {frames} frames ({:.1} s) but a file of {file_bytes} bytes holds at most \
+                 {room} (truncated, or written by a stream that never set the data length?)",
+                f64::from(frames) / f64::from(spec.sample_rate)
+            ),
+        });
+    }
+    Ok(())
 }
 
 fn wav_error(path: &Path, e: hound::Error) -> Error {

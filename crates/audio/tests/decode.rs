@@ -122,6 +122,14 @@ fn bad_files_are_named_errors() {
     let err = decode(&truncated, 10.0).unwrap_err();
     assert!(matches!(err, Error::Corrupt { .. }) && err.to_string().contains("truncated.wav"), "{err}");
 
+    // A data chunk claiming 4 GB in a file of a few bytes (a stream that never set the length).
+    let mut claims = bytes[..44 + 64].to_vec();
+    claims[40..44].copy_from_slice(&0xFFFF_FFF0u32.to_le_bytes());
+    let huge = dir.path().join("claims.wav");
+    std::fs::write(&huge, &claims).unwrap();
+    let err = decode(&huge, 1e9).unwrap_err();
+    assert!(matches!(err, Error::Corrupt { .. }) && err.to_string().contains("holds at most 54"), "{err}");
+
     let missing = dir.path().join("missing.flac");
     assert!(matches!(decode(&missing, 10.0), Err(Error::Io { .. })));
 }

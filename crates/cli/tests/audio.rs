@@ -72,8 +72,10 @@ fn wavlm_from_the_unilm_pt_and_hf_safetensors_reproduces_transformers() {
     write_float_wav(&input, &wav, 16000);
     for weights in [&pt, &st] {
         let out = dir.path().join("native.npy");
+        // The unilm checkpoint carries its own structure (`cfg`); the safetensors file needs the json.
+        let config: &[&str] = if weights == &pt { &[] } else { &["--config", s(&cfg)] };
         let base =
-            ["audio", "encode", s(&input), "-o", s(&out), "--weights", s(weights), "--config", s(&cfg)];
+            [&["audio", "encode", s(&input), "-o", s(&out), "--weights", s(weights)][..], config].concat();
         let r = ohgesture(&[&base[..], &["--fps", "native"]].concat());
         assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
         let a = fileio::read_npy::<f32>(&out).unwrap();

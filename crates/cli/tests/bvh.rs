@@ -72,17 +72,25 @@ fn info_json_on_the_zeggs_take() {
 }
 
 #[test]
-fn frames_mismatch_fails_unless_lenient() {
+fn extra_motion_lines_warn_and_missing_ones_fail_unless_lenient() {
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("short.bvh");
-    std::fs::write(&path, SMALL.replace("Frames: 3", "Frames: 2")).unwrap();
-    let out = ohgesture(&["bvh", "info", "--json", s(&path)]);
+    let extra = dir.path().join("extra.bvh");
+    std::fs::write(&extra, SMALL.replace("Frames: 3", "Frames: 2")).unwrap();
+    let out = ohgesture(&["bvh", "info", "--json", s(&extra)]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let warning = String::from_utf8_lossy(&out.stderr);
+    assert!(warning.contains("extra.bvh:") && warning.contains("reading the first 2"), "{warning}");
+    assert_eq!(serde_json::from_slice::<Value>(&out.stdout).unwrap()["frames"], 2);
+
+    let short = dir.path().join("short.bvh");
+    std::fs::write(&short, SMALL.replace("Frames: 3", "Frames: 4")).unwrap();
+    let out = ohgesture(&["bvh", "info", "--json", s(&short)]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("short.bvh:21:") && err.contains("'Frames: 2'"), "{err}");
+    assert!(err.contains("short.bvh:") && err.contains("'Frames: 4' but only 3"), "{err}");
     let v: Value =
-        serde_json::from_str(&ok_stdout(&["bvh", "info", "--json", "--lenient", s(&path)])).unwrap();
-    assert_eq!(v["frames"], 2);
+        serde_json::from_str(&ok_stdout(&["bvh", "info", "--json", "--lenient", s(&short)])).unwrap();
+    assert_eq!(v["frames"], 3);
 }
 
 #[test]

@@ -78,6 +78,11 @@ fn refusals_are_clear() {
     std::fs::write(&broken, "HIERARCHY\nROOT Hips\n{").unwrap();
     let run = bin().arg("view").arg(&broken).output().unwrap();
     assert!(String::from_utf8_lossy(&run.stderr).contains("broken.bvh"), "{run:?}");
+    for flag in ["--stream-idle-s", "--stream-timeout-s", "--body-timeout-s", "--timeout-s"] {
+        let run = bin().args(["serve", "--checkpoint", "missing/", flag, "0"]).output().unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(!run.status.success() && stderr.contains(flag) && stderr.contains("positive"), "{stderr}");
+    }
     let (Some(ckpt), Some(mean)) = (
         fileio::fixture("golden/dsg_random_init_state_dict.pt"),
         fileio::fixture("zeggs/dsg_zeggs_mean_1141.npz"),

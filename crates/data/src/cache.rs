@@ -96,8 +96,15 @@ impl TakeCache {
             .ok()
     }
 
-    /// Writes the features, then the entry.
+    /// Removes the entry, writes the features, then the entry. Removing it first matters when the
+    /// previous entry's key comes back (an input edited, the run killed, the edit undone): its stream
+    /// files would otherwise be taken as complete while holding the killed run's features.
     pub fn write(&self, take: &str, entry: &CacheEntry, features: &TakeFeatures) -> Result<()> {
+        let path = self.entry_path(take);
+        match std::fs::remove_file(&path) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(crate::error::io_at(&path)(e)),
+            _ => {}
+        }
         write_f32(&self.stream_path(take, Stream::Motion), &features.motion)?;
         write_f32(&self.stream_path(take, Stream::Audio), &features.audio)?;
         if let Some(text) = &features.text {
@@ -132,5 +139,53 @@ impl TakeCache {
             streams.push(Stream::Text);
         }
         streams.into_iter().all(|s| self.map(take, entry, s).is_ok())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stamp(name: &str) -> FileStamp {
+        FileStamp { path: name.into(), bytes: 1, modified_ns: 0, sha256: name.into() }
+    }
+
+    fn entry(key: &str, text_dim: Option<usize>) -> CacheEntry {
+        CacheEntry {
+            key: key.into(),
+            bvh: stamp("a.bvh"),
+            wav: stamp("a.wav"),
+            transcript: None,
+            options: "o".into(),
+            frames: 2,
+            audio_dim: 3,
+            text_dim,
+            words: 0,
+            oov_words: 0,
+        }
+    }
+
+    fn features(value: f32, text: bool) -> TakeFeatures {
+        TakeFeatures {
+            frames: 2,
+            motion: vec![value; 2 * DIMS],
+            audio: vec![value; 6],
+            text: text.then(|| vec![value; 8]),
+            words: 0,
+            oov_words: 0,
+        }
+    }
+
+    #[test]
+    fn an_interrupted_rewrite_leaves_no_entry_over_other_features() {
+        let dir = tempfile::tempdir().unwrap();
+        let cache = TakeCache::new(dir.path()).unwrap();
+        cache.write("t", &entry("A", None), &features(1.0, false)).unwrap();
+        assert!(cache.entry("t").is_some_and(|e| cache.is_complete("t", &e)));
+        // The rewrite fails after the motion and audio files (a folder where the text file goes), as a
+        // run killed there would stop: the old entry must not vouch for the new files.
+        std::fs::create_dir(cache.stream_path("t", Stream::Text)).unwrap();
+        assert!(cache.write("t", &entry("B", Some(4)), &features(2.0, true)).is_err());
+        assert_eq!(cache.entry("t"), None);
     }
 }

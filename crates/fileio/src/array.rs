@@ -95,9 +95,21 @@ impl Element for bool {
     }
 }
 
-fn decode<R: Read>(npy: npyz::NpyFile<R>, path: &Path, member: &str) -> Result<(Vec<usize>, Raw, String)> {
+/// Decodes the bytes of a whole `.npy` (a file, or a member of an `.npz`). The header's shape is
+/// checked against the bytes that follow it before anything is allocated for it.
+fn decode(bytes: &[u8], path: &Path, member: &str) -> Result<(Vec<usize>, Raw, String)> {
     let fmt =
         |message: String| Error::Format { path: path.to_path_buf(), message: format!("{member}{message}") };
+    let claimed = claimed_elements(bytes).map_err(|m| fmt(format!(": {m}")))?;
+    let npy = npyz::NpyFile::new(bytes).map_err(|e| fmt(format!(": {e}")))?;
+    let width = npy.dtype().num_bytes().unwrap_or(usize::MAX) as u64;
+    if claimed.is_some_and(|n| n.saturating_mul(width) > bytes.len() as u64) {
+        let shape = npy.shape().to_vec();
+        return Err(fmt(format!(
+            ": the header's shape {shape:?} needs more than the file's {} bytes",
+            bytes.len()
+        )));
+    }
     let fortran = npy.order() == npyz::Order::Fortran;
     let shape: Vec<usize> = npy.shape().iter().map(|&d| d as usize).collect();
     let descr = npy.dtype().descr();
@@ -114,6 +126,39 @@ fn decode<R: Read>(npy: npyz::NpyFile<R>, path: &Path, member: &str) -> Result<(
     };
     let raw = if fortran { raw.fortran_to_c(&shape) } else { raw };
     Ok((shape, raw, descr))
+}
+
+/// The element count an `.npy` header's `shape` claims, or `None` where the header is not one this can
+/// read (npyz then says what is wrong). npyz multiplies the shape unchecked, which overflows on a
+/// hostile header; this refuses such a shape first.
+fn claimed_elements(bytes: &[u8]) -> std::result::Result<Option<u64>, String> {
+    let header = match (bytes.get(..6), bytes.get(6)) {
+        (Some(b"\x93NUMPY"), Some(1)) => {
+            bytes.get(8..10).map(|n| (10, u16::from_le_bytes([n[0], n[1]]) as usize))
+        }
+        (Some(b"\x93NUMPY"), Some(2 | 3)) => {
+            bytes.get(8..12).map(|n| (12, u32::from_le_bytes([n[0], n[1], n[2], n[3]]) as usize))
+        }
+        _ => None,
+    };
+    let Some(text) =
+        header.and_then(|(start, len): (usize, usize)| bytes.get(start..start.checked_add(len)?))
+    else {
+        return Ok(None);
+    };
+    let text = String::from_utf8_lossy(text);
+    let Some(after) = text.split_once("'shape'").map(|(_, rest)| rest) else { return Ok(None) };
+    let Some(dims) = after.split_once('(').and_then(|(_, rest)| rest.split_once(')')).map(|(d, _)| d) else {
+        return Ok(None);
+    };
+    let mut count = 1u64;
+    for dim in dims.split(',').map(str::trim).filter(|d| !d.is_empty()) {
+        let Ok(dim) = dim.parse::<u64>() else { return Ok(None) };
+        count = count
+            .checked_mul(dim)
+            .ok_or_else(|| format!("the header's shape ({dims}) is beyond any file"))?;
+    }
+    Ok(Some(count))
 }
 
 impl Raw {
@@ -170,9 +215,8 @@ fn open(path: &Path) -> Result<BufReader<File>> {
 
 /// Reads a `.npy` file as element type `T` (converting numeric dtypes).
 pub fn read_npy<T: Element>(path: &Path) -> Result<Array<T>> {
-    let npy = npyz::NpyFile::new(open(path)?)
-        .map_err(|e| Error::Format { path: path.to_path_buf(), message: e.to_string() })?;
-    typed(path, "", decode(npy, path, "")?)
+    let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+    typed(path, "", decode(&bytes, path, "")?)
 }
 
 /// Writes `array` as a C-order `.npy` file, atomically.
@@ -221,9 +265,16 @@ impl Npz {
             });
         }
         let fmt = |message: String| Error::Format { path: self.path.clone(), message };
-        let npy = self.archive.by_name(name).map_err(|e| fmt(format!("{member}: {e}")))?;
-        let npy = npy.ok_or_else(|| fmt(format!("{member}: listed but unreadable")))?;
-        let decoded = decode(npy, &self.path, &member)?;
+        let file_name = npyz::npz::file_name_from_array_name(name);
+        let mut entry =
+            self.archive.zip_archive().by_name(&file_name).map_err(|e| fmt(format!("{member}: {e}")))?;
+        // Deflate expands at most 1032-fold, so the compressed size bounds what a member can hold
+        // whatever its header declares.
+        let limit = entry.size().min(entry.compressed_size().saturating_mul(1032));
+        let mut bytes = Vec::with_capacity(limit.min(1 << 30) as usize);
+        entry.by_ref().take(limit).read_to_end(&mut bytes).map_err(|e| fmt(format!("{member}: {e}")))?;
+        drop(entry);
+        let decoded = decode(&bytes, &self.path, &member)?;
         typed(&self.path, &member, decoded)
     }
 }
@@ -288,6 +339,35 @@ mod tests {
         std::fs::write(&path, b"not an array").unwrap();
         let err = read_npy::<f32>(&path).unwrap_err().to_string();
         assert!(err.contains("bad.npy"), "{err}");
+    }
+
+    /// A version-1 `.npy` with `header` (padded as numpy pads it) and `data` after it.
+    fn npy_with_header(header: &str, data: &[u8]) -> Vec<u8> {
+        let mut text = header.to_string();
+        while !(10 + text.len() + 1).is_multiple_of(64) {
+            text.push(' ');
+        }
+        text.push('\n');
+        let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
+        bytes.extend((text.len() as u16).to_le_bytes());
+        bytes.extend(text.as_bytes());
+        bytes.extend(data);
+        bytes
+    }
+
+    #[test]
+    fn a_header_claiming_more_than_the_file_is_refused_before_reading() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("huge.npy");
+        for (shape, expected) in [
+            ("(1000000000000,)", "needs more than the file's"),
+            ("(4294967296, 4294967296, 16)", "is beyond any file"),
+        ] {
+            let header = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': {shape}, }}");
+            std::fs::write(&path, npy_with_header(&header, &[0; 16])).unwrap();
+            let err = read_npy::<f32>(&path).unwrap_err().to_string();
+            assert!(err.contains("huge.npy") && err.contains(expected), "{err}");
+        }
     }
 
     #[test]

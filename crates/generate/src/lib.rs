@@ -10,6 +10,7 @@
 //! motion share one window (the peers shift text 8 frames early, G.3).
 
 mod emotion;
+mod feed;
 mod guided;
 pub mod pipeline;
 mod plan;

@@ -6,6 +6,7 @@
 //! the motion rate, [`Generator::generate`] samples normalised motion, [`Generator::to_bvh`] decodes it.
 //! [`Stream`] does the same for speech that arrives in chunks, window by window.
 
+use crate::feed::SpeechFeed;
 use crate::{input_error, parse_emotion, Conditions, Error, Options, Progress, Session, Unconditional};
 use audio::wavlm::WavLm;
 use diffusion::Sampler;
@@ -197,47 +198,45 @@ impl Generator {
     /// Speech features at the motion rate from 16 kHz mono `samples`, with the checkpoint's encoder.
     pub fn encode_speech(&self, samples: &[f32]) -> Result<Speech, Error> {
         let config = self.config();
-        let encoder = config.audio.encoder.as_str();
-        let features = match &self.encoder {
-            Some(SpeechEncoder::Acoustic) => audio::acoustic::encode(samples, SPEECH_RATE_HZ, config.fps)?,
-            Some(SpeechEncoder::WavLm(wavlm)) => {
-                if config.fps != 20.0 {
-                    return Err(input_error(
-                        "audio",
-                        format!(
-                            "WavLM features follow the peers' 20 fps windows; the checkpoint runs at {} fps",
-                            config.fps
-                        ),
-                    ));
-                }
+        let features = match self.speech_encoder()? {
+            SpeechEncoder::Acoustic => audio::acoustic::encode(samples, SPEECH_RATE_HZ, config.fps)?,
+            SpeechEncoder::WavLm(wavlm) => {
                 wavlm.encode_motion_rate(samples, audio::wavlm::encode::Layer::Last, &mut |_, _| {})?
-            }
-            None if self.needs_wavlm() => {
-                return Err(input_error(
-                    "audio",
-                    format!("the checkpoint listens through {encoder}: give its weights with --wavlm"),
-                ));
-            }
-            None => {
-                return Err(input_error(
-                    "audio",
-                    format!("unknown audio encoder '{encoder}' (known: wavlm-large, acoustic)"),
-                ));
             }
         };
         if features.rows == 0 {
-            let seconds = samples.len() as f64 / f64::from(SPEECH_RATE_HZ);
-            return Err(input_error(
-                "audio",
-                format!("{seconds:.3} s of speech is too short for one motion frame"),
-            ));
+            return Err(too_short(samples.len()));
         }
         Ok(Speech { frames: features.rows, dim: features.cols, data: features.data })
     }
 
+    /// The checkpoint's speech encoder, or why it has none here.
+    fn speech_encoder(&self) -> Result<&SpeechEncoder, Error> {
+        let config = self.config();
+        let encoder = config.audio.encoder.as_str();
+        match &self.encoder {
+            Some(SpeechEncoder::WavLm(_)) if config.fps != 20.0 => Err(input_error(
+                "audio",
+                format!(
+                    "WavLM features follow the peers' 20 fps windows; the checkpoint runs at {} fps",
+                    config.fps
+                ),
+            )),
+            Some(encoder) => Ok(encoder),
+            None if self.needs_wavlm() => Err(input_error(
+                "audio",
+                format!("the checkpoint listens through {encoder}: give its weights with --wavlm"),
+            )),
+            None => Err(input_error(
+                "audio",
+                format!("unknown audio encoder '{encoder}' (known: wavlm-large, acoustic)"),
+            )),
+        }
+    }
+
     /// The speech features as the network was trained on them: normalised with the checkpoint's speech
     /// statistics where it has them (runs on datasets from `prepare`), else as they are (the peers').
-    fn network_audio<'s>(&self, speech: &'s Speech) -> Result<std::borrow::Cow<'s, [f32]>, Error> {
+    pub(crate) fn network_audio<'s>(&self, speech: &'s Speech) -> Result<std::borrow::Cow<'s, [f32]>, Error> {
         // A width that does not match is left for the condition checks to report with both numbers.
         let Some(audio) = self.stats.audio.as_ref().filter(|a| a.dims() == speech.dim) else {
             return Ok(std::borrow::Cow::Borrowed(&speech.data));
@@ -354,10 +353,11 @@ impl Generator {
     /// A stream over speech that arrives in chunks.
     pub fn stream(&self, settings: &Settings) -> Result<Stream<'_>, Error> {
         let opts = self.options(settings)?;
+        let feed = SpeechFeed::new(self.speech_encoder()?, self.config().fps, self.config().audio.dim)?;
         Ok(Stream {
             generator: self,
             session: Session::new(self.net.as_ref(), &opts)?,
-            samples: vec![],
+            feed,
             emitted: 0,
             deadline: settings.deadline,
         })
@@ -387,13 +387,14 @@ impl Generator {
 
 /// Generation over speech that arrives in chunks: each window is sampled as soon as the speech covers
 /// it, so the first frames come one window of speech (4 s published) plus one window's sampling after
-/// the speech starts. For the acoustic encoder the frames are exactly those of [`Generator::generate`]
-/// on the whole speech; WavLM features are re-encoded over the speech so far and may differ slightly at
-/// the edges. Speech is 16 kHz mono; text-conditioned models hear silence.
+/// the speech starts. The speech features are computed incrementally ([`crate::feed`]): each frame once,
+/// from a bounded span of samples, and the same as on the whole speech, so the frames are exactly those
+/// of [`Generator::generate`] on the whole speech (acoustic and WavLM alike), and each window costs the
+/// same however long the stream has run. Speech is 16 kHz mono; text-conditioned models hear silence.
 pub struct Stream<'g> {
     generator: &'g Generator,
     session: Session<'g>,
-    samples: Vec<f32>,
+    feed: SpeechFeed<'g>,
     /// Normalised frames handed out so far.
     emitted: usize,
     deadline: Option<Instant>,
@@ -402,25 +403,23 @@ pub struct Stream<'g> {
 impl Stream<'_> {
     /// Seconds of speech received.
     pub fn duration_s(&self) -> f64 {
-        self.samples.len() as f64 / f64::from(SPEECH_RATE_HZ)
+        self.feed.received() as f64 / f64::from(SPEECH_RATE_HZ)
+    }
+
+    /// Samples handed to the speech encoder so far (context included): grows by a bounded amount per
+    /// window, however long the stream.
+    pub fn encoded_samples(&self) -> u64 {
+        self.feed.encoded_samples()
     }
 
     /// Adds 16 kHz mono `samples` and samples every window the speech now covers; returns the
     /// normalised `(frames, 1141)` frames each of them finished, in order (often no window).
     pub fn push(&mut self, samples: &[f32]) -> Result<Vec<Vec<f32>>, Error> {
-        self.samples.extend_from_slice(samples);
-        let config = self.generator.config();
-        let stride = config.network.frames - config.network.seed_frames;
-        let covered = |w: usize| {
-            (self.samples.len() as f64 * config.fps / f64::from(SPEECH_RATE_HZ)) as usize >= (w + 1) * stride
-        };
-        if !covered(self.session.window_index()) {
-            return Ok(vec![]);
-        }
-        let speech = self.generator.encode_speech(&self.samples)?;
+        self.feed.push(samples)?;
+        let stride = self.stride();
         let mut windows = vec![];
-        while speech.frames >= (self.session.window_index() + 1) * stride {
-            let frames = self.next_window(&speech)?;
+        while self.feed.frames() >= (self.session.window_index() + 1) * stride {
+            let frames = self.next_window(self.feed.frames())?;
             self.emitted += frames.len() / DIMS;
             windows.push(frames);
         }
@@ -430,19 +429,22 @@ impl Stream<'_> {
     /// The speech has ended: samples the remaining windows and returns their frames (the last window's
     /// tail included), so that all frames handed out last exactly as long as the speech.
     pub fn finish(mut self) -> Result<Vec<Vec<f32>>, Error> {
-        let speech = self.generator.encode_speech(&self.samples)?;
-        let config = self.generator.config();
-        let plan = crate::WindowPlan::new(speech.frames, config.network.frames, config.network.seed_frames)?;
+        self.feed.finish()?;
+        let total = self.feed.frames();
+        if total == 0 {
+            return Err(too_short(self.feed.received()));
+        }
+        let windows_in_all = total.div_ceil(self.stride());
         let mut windows = vec![];
-        while self.session.window_index() < plan.windows {
-            windows.push(self.next_window(&speech)?);
+        while self.session.window_index() < windows_in_all {
+            windows.push(self.next_window(total)?);
         }
         let tail = self.session.finish();
         match windows.last_mut() {
             Some(last) => last.extend(tail),
             None => windows.push(tail),
         }
-        let mut allowed = speech.frames.saturating_sub(self.emitted) * DIMS;
+        let mut allowed = total.saturating_sub(self.emitted) * DIMS;
         for frames in &mut windows {
             frames.truncate(allowed.min(frames.len()));
             allowed -= frames.len();
@@ -451,18 +453,44 @@ impl Stream<'_> {
         Ok(windows)
     }
 
-    fn next_window(&mut self, speech: &Speech) -> Result<Vec<f32>, Error> {
+    fn stride(&self) -> usize {
+        let n = &self.generator.config().network;
+        n.frames - n.seed_frames
+    }
+
+    /// Samples the next window over the `known` frames of speech so far: its frames outside them repeat
+    /// the nearest known frame, as [`crate::WindowPlan::slice_frames`] does on the whole speech.
+    fn next_window(&mut self, known: usize) -> Result<Vec<f32>, Error> {
         crate::check_deadline(self.deadline)?;
         let config = self.generator.config();
-        let plan = crate::WindowPlan::new(speech.frames, config.network.frames, config.network.seed_frames)?;
-        let audio = self.generator.network_audio(speech)?;
-        let cond = Conditions { frames: speech.frames, audio: &audio, audio_dim: speech.dim, text: None };
-        crate::check_conditions(config, &cond)?;
+        let n = &config.network;
         let w = self.session.window_index();
-        self.session.window(
-            &plan.slice_frames(&speech.data, speech.dim, w),
-            &plan.text(&cond, config, w),
-            |_| {},
-        )
+        let start = (w * self.stride()) as isize - n.seed_frames as isize;
+        let clamp = |f: isize| f.clamp(0, known as isize - 1) as usize;
+        let (first, end) = (clamp(start), clamp(start + n.frames as isize - 1) + 1);
+        let dim = config.audio.dim;
+        let rows = self.feed.rows(first, end);
+        let audio: Vec<f32> = (0..n.frames as isize)
+            .flat_map(|k| {
+                let f = clamp(start + k) - first;
+                rows[f * dim..(f + 1) * dim].iter().copied()
+            })
+            .collect();
+        let speech = Speech { frames: n.frames, dim, data: audio };
+        let audio = self.generator.network_audio(&speech)?;
+        let cond = Conditions { frames: n.frames, audio: &audio, audio_dim: dim, text: None };
+        crate::check_conditions(config, &cond)?;
+        // Streams carry no transcript: text models hear silence (zeros), as offline without one.
+        let text = config.variant.has_text().then(|| vec![0f32; n.frames * config.text.dim]);
+        let frames = self.session.window(&audio, &text, |_| {})?;
+        // The next window starts `stride` frames on, `seed` before its own first new frame.
+        self.feed.forget_before(((w + 1) * self.stride()).saturating_sub(n.seed_frames));
+        Ok(frames)
     }
+}
+
+/// The error for speech too short to make one motion frame.
+fn too_short(samples: usize) -> Error {
+    let seconds = samples as f64 / f64::from(SPEECH_RATE_HZ);
+    input_error("audio", format!("{seconds:.3} s of speech is too short for one motion frame"))
 }

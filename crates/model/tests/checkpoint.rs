@@ -34,6 +34,26 @@ fn a_pickle_calling_anything_but_the_tensor_rebuilders_is_rejected() {
     }
 }
 
+/// Found by `fuzz/pt_read`: a central directory that declares a 1.3 GB pickle in an 800-byte file
+/// must be an error, not a 1.3 GB buffer.
+#[test]
+fn declared_member_sizes_decide_no_allocation() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("claims.pt");
+    let mut zip = zip::ZipWriter::new(std::fs::File::create(&path).unwrap());
+    let stored = zip::write::FileOptions::default().compression_method(zip::CompressionMethod::Stored);
+    zip.start_file("archive/data.pkl", stored).unwrap();
+    zip.write_all(b"\x80\x02}q\x00.").unwrap();
+    zip.finish().unwrap();
+    let mut bytes = std::fs::read(&path).unwrap();
+    let central = bytes.windows(4).position(|w| w == b"PK\x01\x02").unwrap();
+    bytes[central + 20..central + 24].copy_from_slice(&4_278_190_337u32.to_le_bytes());
+    bytes[central + 24..central + 28].copy_from_slice(&1_347_092_739u32.to_le_bytes());
+    std::fs::write(&path, &bytes).unwrap();
+    let err = read_pt(&path).unwrap_err().to_string();
+    assert!(err.contains("claims.pt") && err.contains("data.pkl"), "{err}");
+}
+
 #[test]
 fn a_zip_without_a_pickle_or_a_truncated_file_is_a_format_error() {
     let dir = tempfile::tempdir().unwrap();

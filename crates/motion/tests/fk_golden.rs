@@ -36,10 +36,10 @@ fn vecs(vs: &[DVec3]) -> impl Iterator<Item = f64> + '_ {
     vs.iter().flat_map(|v| v.to_array())
 }
 
-fn check(golden: &str, bvh_file: &str, lenient: bool) {
+fn check(golden: &str, bvh_file: &str) {
     let (Some(npz), Some(bvh_path)) = (fileio::fixture(golden), fileio::fixture(bvh_file)) else { return };
     let mut g = Golden { npz: fileio::Npz::open(&npz).unwrap() };
-    let bvh = Bvh::read(&bvh_path, ReadOptions { lenient }).unwrap();
+    let bvh = Bvh::read(&bvh_path, ReadOptions::default()).unwrap();
 
     // Parsing: exact.
     let parents: Vec<Option<usize>> =
@@ -90,28 +90,28 @@ fn check(golden: &str, bvh_file: &str, lenient: bool) {
 
 #[test]
 fn fk_zeggs_067() {
-    check("golden/fk_zeggs_067.npz", "zeggs/067_Speech_2_x_1_0_30fps_unifiedgesture.bvh", false);
+    check("golden/fk_zeggs_067.npz", "zeggs/067_Speech_2_x_1_0_30fps_unifiedgesture.bvh");
 }
 
 #[test]
 fn fk_cmu_01_01() {
-    check("golden/fk_cmu_01_01.npz", "bvh/cmu_01_01_assimp.bvh", false);
+    check("golden/fk_cmu_01_01.npz", "bvh/cmu_01_01_assimp.bvh");
 }
 
-/// ZXY order; the file has one motion line more than `Frames: 3069`, so it needs a lenient read.
+/// ZXY order; the file has one motion line more than `Frames: 3069` (assimp's), which is left.
 #[test]
 fn fk_boxing_toes() {
-    check("golden/fk_boxing_toes.npz", "bvh/Boxing_Toes_assimp.bvh", true);
+    check("golden/fk_boxing_toes.npz", "bvh/Boxing_Toes_assimp.bvh");
 }
 
 /// XYZ order; the root OFFSET is replaced by its position channels.
 #[test]
 fn fk_pymo_walk() {
-    check("golden/fk_pymo_walk.npz", "bvh/pymo_AV_8Walk_Meredith_HVHA_Rep1.bvh", false);
+    check("golden/fk_pymo_walk.npz", "bvh/pymo_AV_8Walk_Meredith_HVHA_Rep1.bvh");
 }
 
 /// Six channels on every joint, CRLF, exponent floats.
 #[test]
 fn fk_geno_bind() {
-    check("golden/fk_geno_bind.npz", "zeggs/Geno_bind.bvh", false);
+    check("golden/fk_geno_bind.npz", "zeggs/Geno_bind.bvh");
 }

@@ -21,11 +21,6 @@ const EXPECTED: &[(&str, usize, Option<usize>)] = &[
     ("golden/dsg_pose2bvh_out.bvh", 75, Some(600)),
 ];
 
-/// Only Boxing_Toes declares fewer frames than it has lines.
-fn needs_lenient(file: &str) -> bool {
-    file.contains("Boxing_Toes")
-}
-
 fn assert_same_to_print_precision(a: &Bvh, b: &Bvh, file: &str) {
     assert_eq!(a.frame_time_s, b.frame_time_s, "{file}");
     assert_eq!(a.skeleton.joints.len(), b.skeleton.joints.len(), "{file}");
@@ -60,7 +55,7 @@ fn every_fixture_reads_and_round_trips() {
     let tmp = tempfile::tempdir().unwrap();
     for &(file, joints, frames) in EXPECTED {
         let path = dir.join(file);
-        let bvh = Bvh::read(&path, ReadOptions { lenient: needs_lenient(file) }).unwrap();
+        let bvh = Bvh::read(&path, ReadOptions::default()).unwrap();
         assert_eq!(bvh.skeleton.joints.len(), joints, "{file}");
         if let Some(frames) = frames {
             assert_eq!(bvh.frames(), frames, "{file}");
@@ -72,17 +67,26 @@ fn every_fixture_reads_and_round_trips() {
     }
 }
 
+/// assimp writes one motion line more than its `Frames:`; the declared count is read.
 #[test]
-fn boxing_toes_frame_count_is_an_error_unless_lenient() {
+fn boxing_toes_reads_its_declared_frames() {
     let Some(path) = fileio::fixture("bvh/Boxing_Toes_assimp.bvh") else { return };
-    let err = Bvh::read(&path, ReadOptions::default()).unwrap_err();
-    let (line, kind) = err.syntax().expect("a syntax error");
-    assert_eq!(kind, &SyntaxError::FrameCount { declared: 3069, found: 3070, lenient: 3069 });
+    assert_eq!(Bvh::read(&path, ReadOptions::default()).unwrap().frames(), 3069);
+}
+
+#[test]
+fn fewer_motion_lines_than_declared_is_an_error_naming_both() {
+    let Some(path) = fileio::fixture("bvh/Boxing_Toes_assimp.bvh") else { return };
+    let text = std::fs::read_to_string(&path).unwrap();
+    let text: Vec<&str> =
+        text.lines().map(|l| if l.starts_with("Frames:") { "Frames: 4000" } else { l }).collect();
+    let Err(err) = Bvh::parse(&text.join("\n"), "boxing.bvh", ReadOptions::default()) else {
+        panic!("4000 frames declared over 3070 lines read without an error")
+    };
+    let (_, kind) = err.syntax().expect("a syntax error");
+    assert_eq!(kind, &SyntaxError::MissingFrames { declared: 4000, found: 3070 });
     let msg = err.to_string();
-    assert!(msg.contains("Boxing_Toes_assimp.bvh:") && msg.contains("'Frames: 3069'"), "{msg}");
-    // The extra line is the last one of the file.
-    let lines = std::fs::read_to_string(&path).unwrap().lines().count();
-    assert_eq!(line, lines, "{msg}");
+    assert!(msg.contains("boxing.bvh:") && msg.contains("'Frames: 4000'") && msg.contains("3070"), "{msg}");
 }
 
 #[test]

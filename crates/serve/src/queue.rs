@@ -1,14 +1,20 @@
 //! The bounded job queue: at most `capacity` jobs admitted (running or waiting), at most `workers`
 //! running at once on tokio's blocking thread pool. A job that finds the queue full is refused at once
-//! (503 with `Retry-After`), so memory stays bounded however many clients come.
+//! (503 with `Retry-After`), so memory stays bounded however many clients come. Request bodies are
+//! read before a job is admitted (a slow upload holds no place in the queue), at most
+//! [`UPLOADS_PER_PLACE`] per place at once, so the bodies in memory are bounded too.
 
 use crate::ApiError;
 use std::sync::Arc;
 use tokio::sync::{OwnedSemaphorePermit, Semaphore};
 
+/// Request bodies read at once per place in the queue.
+pub const UPLOADS_PER_PLACE: usize = 4;
+
 #[derive(Clone)]
 pub struct Queue {
     admitted: Arc<Semaphore>,
+    uploads: Arc<Semaphore>,
     workers: Arc<Semaphore>,
     capacity: usize,
     retry_after_s: u32,
@@ -25,6 +31,7 @@ impl Queue {
     pub fn new(capacity: usize, workers: usize, retry_after_s: u32) -> Self {
         Self {
             admitted: Arc::new(Semaphore::new(capacity.max(1))),
+            uploads: Arc::new(Semaphore::new(capacity.max(1) * UPLOADS_PER_PLACE)),
             workers: Arc::new(Semaphore::new(workers.max(1))),
             capacity: capacity.max(1),
             retry_after_s,
@@ -35,6 +42,15 @@ impl Queue {
     pub fn admit(&self) -> Result<Ticket, ApiError> {
         let permit =
             self.admitted.clone().try_acquire_owned().map_err(|_| ApiError::busy(self.retry_after_s))?;
+        Ok(Ticket { _permit: permit })
+    }
+
+    /// A body being read, or 503 when [`UPLOADS_PER_PLACE`] per place are being read already.
+    pub fn upload(&self) -> Result<Ticket, ApiError> {
+        let permit = self.uploads.clone().try_acquire_owned().map_err(|_| ApiError {
+            message: "too many uploads at once; retry later".into(),
+            ..ApiError::busy(self.retry_after_s)
+        })?;
         Ok(Ticket { _permit: permit })
     }
 
@@ -83,5 +99,17 @@ mod tests {
         assert_eq!(q.depth(), 1);
         drop(b);
         assert_eq!(q.depth(), 0);
+    }
+
+    #[test]
+    fn bounds_the_uploads_apart_from_the_jobs() {
+        let q = Queue::new(1, 1, 2);
+        let uploads: Vec<_> = (0..UPLOADS_PER_PLACE).map(|_| q.upload().unwrap()).collect();
+        let refused = q.upload().err().unwrap();
+        assert_eq!(refused.status, axum::http::StatusCode::SERVICE_UNAVAILABLE);
+        assert!(refused.message.contains("uploads"), "{}", refused.message);
+        assert!(q.admit().is_ok(), "uploads hold no place in the queue");
+        drop(uploads);
+        assert!(q.upload().is_ok());
     }
 }

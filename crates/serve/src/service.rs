@@ -10,6 +10,10 @@
 //! Generate fields: `audio` (WAV/FLAC file, required), `transcript` (a timed transcript file, for text
 //! models on a server with `--vectors`), `emotion`, `intensity`, `sampler` (ddim|ddpm), `steps`, `eta`,
 //! `guidance`, `seed`, `format` (bvh|json), `fps` (of the answer, 60), `smooth` (true|false).
+//!
+//! Time limits ([`Limits`]): the body must arrive within `body_timeout` (408), and the whole request,
+//! queueing included, within `timeout` (504); the body is read before the job takes a place in the
+//! queue, so a slow upload stalls no generation.
 
 use crate::queue::Queue;
 use crate::request::{read_form, Form, Format};
@@ -33,10 +37,18 @@ pub struct Limits {
     pub max_body_bytes: usize,
     /// Longest speech, in seconds (also the longest stream).
     pub max_seconds: f64,
-    /// Wall time per request, queueing included.
+    /// Wall time per request, reading the body and queueing included (504 past it).
     pub timeout: Duration,
     /// Most reverse steps per window.
     pub max_steps: usize,
+    /// Time a request body may take to arrive (408 past it), within `timeout`: a client that stalls
+    /// mid-upload holds its connection no longer than this.
+    pub body_timeout: Duration,
+    /// Longest wait for a stream client's next message before the stream ends with an error (while it
+    /// still owes speech: the wait for the last windows after `{"end": true}` is not idle).
+    pub stream_idle: Duration,
+    /// Wall time per stream, from its opening: past it the stream ends with an error.
+    pub stream_timeout: Duration,
 }
 
 impl Default for Limits {
@@ -46,6 +58,9 @@ impl Default for Limits {
             max_seconds: 60.0,
             timeout: Duration::from_secs(120),
             max_steps: 1000,
+            body_timeout: Duration::from_secs(30),
+            stream_idle: Duration::from_secs(30),
+            stream_timeout: Duration::from_secs(300),
         }
     }
 }
@@ -108,10 +123,11 @@ async fn generate(
     let multipart = multipart
         .map_err(|e| ApiError::new(e.status(), format!("expected a multipart form: {}", e.body_text())))?;
     let started = Instant::now();
-    let ticket = app.queue.admit()?;
-    let form = read_form(multipart).await?;
-    let job_app = app.clone();
     let deadline = started + app.limits.timeout;
+    let form = read_body(&app, multipart, deadline).await?;
+    // A place in the queue only once the body is in: a slow upload holds no generation place.
+    let ticket = app.queue.admit()?;
+    let job_app = app.clone();
     let job = app.queue.run(ticket, move || run_job(&job_app, form, deadline));
     match tokio::time::timeout_at(deadline.into(), job).await {
         Ok(result) => result?,
@@ -119,6 +135,22 @@ async fn generate(
             StatusCode::GATEWAY_TIMEOUT,
             "the generation ran past this server's time limit",
         )),
+    }
+}
+
+/// Reads the form within the body time limit (408 past it), as one of a bounded number of uploads.
+async fn read_body(app: &Service, multipart: Multipart, deadline: Instant) -> Result<Form, ApiError> {
+    let _upload = app.queue.upload()?;
+    let limit = app.limits.body_timeout.min(deadline.saturating_duration_since(Instant::now()));
+    match tokio::time::timeout(limit, read_form(multipart)).await {
+        Ok(form) => form,
+        Err(_) => {
+            tracing::info!("a request body did not arrive within {:.1} s", limit.as_secs_f64());
+            Err(ApiError::new(
+                StatusCode::REQUEST_TIMEOUT,
+                format!("the request body did not arrive within {:.1} s", limit.as_secs_f64()),
+            ))
+        }
     }
 }
 

@@ -8,6 +8,11 @@
 //! also carries `"joints"`), at the model's frame rate without smoothing, and `{ "type": "end",
 //! "frames" }`. Errors are `{ "type": "error", "error": ".." }`, then the socket closes. A client that
 //! goes away mid-stream only costs the window being sampled.
+//!
+//! Limits (`Limits`): the speech may last `max_seconds`; a client that sends nothing for `stream_idle`
+//! while it still owes speech (the opening included), or a stream still running `stream_timeout` after
+//! it opened, gets an error frame and the socket closes. The worker samples on the blocking pool and
+//! takes a running slot per chunk, never across a wait on the client, so a slow client stalls no one.
 
 use crate::request::Sampling;
 use crate::service::Service;
@@ -19,8 +24,11 @@ use generate::{OutputOptions, SPEECH_RATE_HZ};
 use serde::Deserialize;
 use serde_json::{json, Value};
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 use tokio::sync::mpsc;
+
+/// How long the error frame and the close may take to leave.
+const FAREWELL: Duration = Duration::from_secs(5);
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -76,50 +84,114 @@ pub async fn upgrade(State(app): State<Arc<Service>>, ws: WebSocketUpgrade) -> R
 }
 
 async fn run(mut socket: WebSocket, app: Arc<Service>) {
-    let start = match opening(&mut socket, &app).await {
+    let deadline = Instant::now() + app.limits.stream_timeout;
+    let (format, mut settings) = match opening(&mut socket, &app, deadline).await {
         Ok(start) => start,
         Err(message) => return fail(&mut socket, &message).await,
     };
+    settings.deadline = Some(deadline);
     let (input_tx, input_rx) = mpsc::unbounded_channel::<Input>();
-    let (event_tx, mut event_rx) = mpsc::unbounded_channel::<Value>();
+    let (event_tx, event_rx) = mpsc::unbounded_channel::<Value>();
     let worker = tokio::task::spawn_blocking({
         let app = app.clone();
         let handle = tokio::runtime::Handle::current();
-        move || generate_windows(&app, start.1, input_rx, event_tx, handle)
+        move || generate_windows(&app, settings, input_rx, event_tx, handle)
     });
-    let limit =
-        Limit { max_samples: (app.limits.max_seconds * f64::from(SPEECH_RATE_HZ)) as usize, received: 0 };
-    let (mut limit, mut input_tx) = (limit, Some(input_tx));
-    loop {
-        tokio::select! {
-            event = event_rx.recv() => {
-                let Some(event) = event else { break };
-                let last = !matches!(event["type"].as_str(), Some("frames" | "ready"));
-                if socket.send(Message::Text(event.to_string().into())).await.is_err() || last {
-                    break;
+    let mut exchange = Exchange {
+        socket: &mut socket,
+        format,
+        limit: Limit {
+            max_samples: (app.limits.max_seconds * f64::from(SPEECH_RATE_HZ)) as usize,
+            received: 0,
+        },
+        input: Some(input_tx),
+        events: event_rx,
+    };
+    let failure = exchange.run(&app.limits, deadline).await;
+    // Dropping the channels stops the worker after its window; the place in the queue is held until it
+    // has, so a stream's work never outlives its ticket.
+    drop(exchange);
+    if let Some(message) = failure {
+        fail(&mut socket, &message).await;
+    }
+    let _ = worker.await;
+}
+
+/// The socket's side of a stream: speech from the client to the worker, events back.
+struct Exchange<'s> {
+    socket: &'s mut WebSocket,
+    format: SampleFormat,
+    limit: Limit,
+    /// `None` once the client has sent the end (or is gone).
+    input: Option<mpsc::UnboundedSender<Input>>,
+    events: mpsc::UnboundedReceiver<Value>,
+}
+
+impl Exchange<'_> {
+    /// Relays until the last event, the client leaving, or a limit; returns the error for the client.
+    async fn run(&mut self, limits: &crate::Limits, deadline: Instant) -> Option<String> {
+        let idle = tokio::time::sleep(limits.stream_idle);
+        tokio::pin!(idle);
+        let over = tokio::time::sleep_until(deadline.into());
+        tokio::pin!(over);
+        loop {
+            tokio::select! {
+                event = self.events.recv() => {
+                    // The worker is done (its last event was sent): nothing to tell the client.
+                    let event = event?;
+                    let last = !matches!(event["type"].as_str(), Some("frames" | "ready"));
+                    // A client that does not read makes the send wait: bounded by the stream's deadline.
+                    let text = Message::Text(event.to_string().into());
+                    match tokio::time::timeout_at(deadline.into(), self.socket.send(text)).await {
+                        Ok(Ok(())) if !last => {}
+                        Ok(_) => return None,
+                        Err(_) => return Some(too_long(limits)),
+                    }
                 }
+                message = self.socket.recv(), if self.input.is_some() => {
+                    idle.as_mut().reset((Instant::now() + limits.stream_idle).into());
+                    if let Err(stop) = self.relay(message) {
+                        return match stop {
+                            Stop::Fail(message) => Some(message),
+                            Stop::Gone => None,
+                        };
+                    }
+                }
+                () = &mut idle, if self.input.is_some() => {
+                    let seconds = limits.stream_idle.as_secs_f64();
+                    tracing::info!("a stream client sent nothing for {seconds:.1} s");
+                    return Some(format!("no message from the client in {seconds:.1} s; the stream is closed"));
+                }
+                () = &mut over => return Some(too_long(limits)),
             }
-            message = socket.recv(), if input_tx.is_some() => match read_input(message, start.0, &mut limit) {
-                Ok(Some(Input::End)) => {
-                    input_tx.take().map(|tx| tx.send(Input::End));
-                }
-                Ok(Some(samples)) => {
-                    input_tx.as_ref().map(|tx| tx.send(samples));
-                }
-                Ok(None) => {}
-                Err(Stop::Fail(message)) => return fail(&mut socket, &message).await,
-                // The client went away: dropping the sender stops the worker after its window.
-                Err(Stop::Gone) => {
-                    let seconds = limit.received as f64 / f64::from(SPEECH_RATE_HZ);
-                    tracing::info!("a stream client disconnected after {seconds:.1} s of speech");
-                    break;
-                }
-            },
         }
     }
-    drop(input_tx);
-    drop(event_rx);
-    let _ = worker.await;
+
+    /// Passes one client message on to the worker.
+    fn relay(&mut self, message: Option<Result<Message, axum::Error>>) -> Result<(), Stop> {
+        match read_input(message, self.format, &mut self.limit) {
+            Ok(Some(Input::End)) => {
+                self.input.take().map(|tx| tx.send(Input::End));
+            }
+            Ok(Some(samples)) => {
+                self.input.as_ref().map(|tx| tx.send(samples));
+            }
+            Ok(None) => {}
+            Err(Stop::Gone) => {
+                let seconds = self.limit.received as f64 / f64::from(SPEECH_RATE_HZ);
+                tracing::info!("a stream client disconnected after {seconds:.1} s of speech");
+                return Err(Stop::Gone);
+            }
+            Err(fail) => return Err(fail),
+        }
+        Ok(())
+    }
+}
+
+fn too_long(limits: &crate::Limits) -> String {
+    let seconds = limits.stream_timeout.as_secs_f64();
+    tracing::info!("a stream ran past its time limit of {seconds:.1} s");
+    format!("the stream ran past this server's time limit of {seconds:.1} s")
 }
 
 /// The speech received so far against the server's limit.
@@ -165,10 +237,15 @@ fn read_input(
 async fn opening(
     socket: &mut WebSocket,
     app: &Service,
+    deadline: Instant,
 ) -> Result<(SampleFormat, generate::Settings), String> {
-    let text = match socket.recv().await {
-        Some(Ok(Message::Text(text))) => text,
-        _ => return Err("the first message must be the JSON settings".into()),
+    let wait = app.limits.stream_idle.min(deadline.saturating_duration_since(Instant::now()));
+    let text = match tokio::time::timeout(wait, socket.recv()).await {
+        Ok(Some(Ok(Message::Text(text)))) => text,
+        Ok(_) => return Err("the first message must be the JSON settings".into()),
+        Err(_) => {
+            return Err(format!("no opening message in {:.1} s; the stream is closed", wait.as_secs_f64()))
+        }
     };
     let start: Start = serde_json::from_str(&text).map_err(|e| format!("the opening message: {e}"))?;
     if start.sample_rate != SPEECH_RATE_HZ {
@@ -185,9 +262,14 @@ fn is_end(text: &str) -> bool {
     serde_json::from_str::<Value>(text).is_ok_and(|v| v["end"] == true)
 }
 
+/// Sends the error frame and closes; a client that reads nothing gets [`FAREWELL`] to take them.
 async fn fail(socket: &mut WebSocket, message: &str) {
-    let _ = socket.send(Message::Text(json!({ "type": "error", "error": message }).to_string().into())).await;
-    let _ = socket.send(Message::Close(None)).await;
+    let error = Message::Text(json!({ "type": "error", "error": message }).to_string().into());
+    let farewell = async {
+        socket.send(error).await?;
+        socket.send(Message::Close(None)).await
+    };
+    let _ = tokio::time::timeout(FAREWELL, farewell).await;
 }
 
 /// The generating thread: feeds the speech to a [`generate::Stream`] and sends each window's frames.

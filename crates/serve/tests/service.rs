@@ -173,3 +173,27 @@ async fn oversized(addr: SocketAddr, bytes: usize) -> (u16, String) {
     let status = answer.split(' ').nth(1).unwrap().parse().unwrap();
     (status, answer)
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_stalled_upload_gets_408_and_holds_no_place_in_the_queue() {
+    let limits = Limits { body_timeout: std::time::Duration::from_millis(800), ..Limits::default() };
+    let Some(server) = Server::start(1, limits).await else { return };
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let mut socket = tokio::net::TcpStream::connect(server.addr).await.unwrap();
+    let head = format!(
+        "POST /v1/generate HTTP/1.1\r\nHost: {}\r\nContent-Type: multipart/form-data; boundary=x\r\n\
+         Content-Length: 5000\r\nConnection: close\r\n\r\n--x\r\nContent-Disposition: form-data; name=\"audio\"\r\n\r\nRIFF",
+        server.addr
+    );
+    socket.write_all(head.as_bytes()).await.unwrap();
+    let started = std::time::Instant::now();
+    // The only place in the queue is free for others while the upload stalls.
+    let answer = server.generate(form(1.0, &[("steps", "2")])).await;
+    assert_eq!(answer.status(), StatusCode::OK);
+    let mut answer = String::new();
+    let read = socket.read_to_string(&mut answer);
+    tokio::time::timeout(std::time::Duration::from_secs(10), read).await.expect("an answer").unwrap();
+    assert!(started.elapsed() >= std::time::Duration::from_millis(700), "not before the limit");
+    assert!(answer.starts_with("HTTP/1.1 408"), "{answer}");
+    assert!(answer.contains(r#"{"error":"the request body did not arrive within 0.8 s"}"#), "{answer}");
+}

@@ -184,3 +184,51 @@ async fn one_long_chunk_still_comes_back_window_by_window() {
     // 180 frames: the first window's 72 (its seed leads in), 80 for the next, the rest with the tail.
     assert_eq!(sizes, [72, 80, 28]);
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn silent_clients_and_overlong_streams_end_with_an_error_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(ckpt) = common::checkpoint(dir.path()) else { return };
+    let idle = std::time::Duration::from_millis(600);
+    let limits =
+        Limits { stream_idle: idle, stream_timeout: std::time::Duration::from_secs(3), ..Limits::default() };
+    let addr = common::start(common::service(&ckpt, 2, limits).router()).await;
+    // No opening message at all.
+    let (mut silent, _) = tokio_tungstenite::connect_async(format!("ws://{addr}/v1/stream")).await.unwrap();
+    let event =
+        tokio::time::timeout(std::time::Duration::from_secs(5), next_json(&mut silent)).await.unwrap();
+    assert!(event["error"].as_str().unwrap().contains("no opening message"), "{event}");
+    // Some speech, then silence.
+    let mut socket = connect(addr, json!({ "format": "f32le", "sample_rate": 16000, "steps": 2 })).await;
+    assert_eq!(next_json(&mut socket).await["type"], "ready");
+    let started = std::time::Instant::now();
+    socket.send(Message::binary(vec![0u8; 4000])).await.unwrap();
+    let event =
+        tokio::time::timeout(std::time::Duration::from_secs(5), next_json(&mut socket)).await.unwrap();
+    assert!(event["error"].as_str().unwrap().contains("no message from the client in 0.6 s"), "{event}");
+    assert!(started.elapsed() >= idle, "not before the idle limit");
+    // A client that keeps sending, a little at a time, runs into the stream's wall-clock limit.
+    let mut socket = connect(addr, json!({ "format": "f32le", "sample_rate": 16000, "steps": 2 })).await;
+    assert_eq!(next_json(&mut socket).await["type"], "ready");
+    let started = std::time::Instant::now();
+    let error = loop {
+        let _ = socket.send(Message::binary(vec![0u8; 400])).await;
+        let next = tokio::time::timeout(std::time::Duration::from_millis(200), next_json(&mut socket)).await;
+        if let Ok(event) = next {
+            break event;
+        }
+        assert!(started.elapsed().as_secs() < 10, "no error past the stream's limit");
+    };
+    assert!(error["error"].as_str().unwrap().contains("time limit of 3.0 s"), "{error}");
+    let mut depth = 1;
+    for _ in 0..50 {
+        let health: Value =
+            reqwest::get(format!("http://{addr}/v1/health")).await.unwrap().json().await.unwrap();
+        depth = health["queue"]["depth"].as_u64().unwrap();
+        if depth == 0 {
+            break;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    }
+    assert_eq!(depth, 0, "the streams' places are freed");
+}

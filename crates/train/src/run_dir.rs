@@ -3,11 +3,14 @@
 //! `log.jsonl`, `loss.png` and `checkpoints/step-NNNNNNN/` (the last `keep_last`, each complete).
 //!
 //! A checkpoint is first written whole into `checkpoints/.step-NNNNNNN.partial/` and renamed, so a
-//! `step-*` folder is never half-written; resuming reads the newest one. Root files are each replaced
-//! atomically (`fileio::write_atomic`).
+//! `step-*` folder is never half-written, and an old one is renamed to `.step-NNNNNNN.removing` before
+//! it is deleted, so it is never half-deleted either; resuming reads the newest one. Root files are each
+//! replaced atomically (`fileio::write_atomic`); a process killed between two of them leaves the root
+//! mixed from two consecutive checkpoints (each file whole), which the resumed run rewrites first.
+//! What a killed process leaves behind (temporary files, `.partial` and `.removing` folders) is removed
+//! by [`remove_leftovers`] when the next run starts.
 
 use safetensors::SafeTensors;
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use crate::params::is_trainable;
@@ -86,14 +89,66 @@ pub fn save(run: &Path, s: &Saved<'_>) -> Result<()> {
             std::fs::remove_dir_all(&partial).map_err(|e| Error::io(&partial, e))?;
         }
         write_files(&partial, s)?;
+        // The files are synced; syncing the folders too makes the new entries survive a power loss.
+        sync_dir(&partial)?;
         std::fs::rename(&partial, &dir).map_err(|e| Error::io(&dir, e))?;
+        sync_dir(&run.join(CHECKPOINTS))?;
     }
     write_files(run, s)?;
     let all = checkpoints(run)?;
-    for (_, old) in all.iter().take(all.len().saturating_sub(s.config.keep_last)) {
-        std::fs::remove_dir_all(old).map_err(|e| Error::io(old, e))?;
+    for (step, old) in all.iter().take(all.len().saturating_sub(s.config.keep_last)) {
+        remove_checkpoint(run, *step, old)?;
     }
     Ok(())
+}
+
+/// Removes an old checkpoint by first renaming it out of the `step-*` names, so that a kill during the
+/// deletion leaves a `.removing` folder (cleaned up later) rather than a `step-*` folder missing files.
+fn remove_checkpoint(run: &Path, step: u64, dir: &Path) -> Result<()> {
+    let doomed = run.join(CHECKPOINTS).join(format!(".step-{step:07}.removing"));
+    if doomed.exists() {
+        std::fs::remove_dir_all(&doomed).map_err(|e| Error::io(&doomed, e))?;
+    }
+    std::fs::rename(dir, &doomed).map_err(|e| Error::io(dir, e))?;
+    std::fs::remove_dir_all(&doomed).map_err(|e| Error::io(&doomed, e))
+}
+
+/// Flushes a folder's entries (new and renamed files) to disk; a no-op where folders cannot be opened.
+fn sync_dir(dir: &Path) -> Result<()> {
+    #[cfg(unix)]
+    std::fs::File::open(dir).and_then(|f| f.sync_all()).map_err(|e| Error::io(dir, e))?;
+    #[cfg(not(unix))]
+    let _ = dir;
+    Ok(())
+}
+
+/// Whether a name in the run folder is debris of an interrupted write: a temporary file of
+/// `fileio::write_atomic` or a checkpoint folder being written or deleted.
+fn is_leftover(name: &str) -> bool {
+    let temp = name.starts_with(".ohgesture-") && name.ends_with(".tmp");
+    let folder = name.starts_with(".step-") && (name.ends_with(".partial") || name.ends_with(".removing"));
+    temp || folder
+}
+
+/// Removes what an interrupted run (SIGKILL, power loss) left in `run` and `run/checkpoints`; returns
+/// how many entries it removed. Only one process may train in a run folder at a time.
+pub fn remove_leftovers(run: &Path) -> Result<usize> {
+    let mut removed = 0;
+    for dir in [run.to_path_buf(), run.join(CHECKPOINTS)] {
+        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
+        for entry in entries {
+            let path = entry.map_err(|e| Error::io(&dir, e))?.path();
+            if !path.file_name().and_then(|n| n.to_str()).is_some_and(is_leftover) {
+                continue;
+            }
+            tracing::info!("removing {}, left by an interrupted run", path.display());
+            let result =
+                if path.is_dir() { std::fs::remove_dir_all(&path) } else { std::fs::remove_file(&path) };
+            result.map_err(|e| Error::io(&path, e))?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
 }
 
 /// Loads the weights and optimiser state of the checkpoint folder `dir`, checking that they belong to
@@ -124,8 +179,7 @@ fn write_optimizer(path: &Path, opt: &AdamW) -> Result<()> {
             map.insert(format!("{prefix}{name}"), t);
         }
     }
-    let metadata = HashMap::from([("step".to_string(), opt.step.to_string())]);
-    Ok(write_safetensors(path, &map, metadata)?)
+    Ok(write_safetensors(path, &map, [("step", opt.step.to_string())])?)
 }
 
 fn read_optimizer(path: &Path, weights: &Weights) -> Result<AdamW> {
@@ -158,15 +212,68 @@ mod tests {
     use super::*;
     use model::Variant;
 
-    #[test]
-    fn checkpoints_round_trip_and_old_ones_are_removed() {
-        let dir = tempfile::tempdir().unwrap();
-        let mut config = TrainConfig { keep_last: 2, ..TrainConfig::default() };
+    fn tiny_config(keep_last: usize) -> TrainConfig {
+        let mut config = TrainConfig { keep_last, ..TrainConfig::default() };
         let n = &mut config.model.network;
         (n.features, n.latent, n.layers, n.ff, n.timestep_table, n.heads, n.local_heads) =
             (6, 16, 1, 8, 10, 2, 2);
         (n.style_latent, n.audio_latent, n.seed_frames, n.frames, n.local_window) = (4, 4, 2, 4, 2);
         config.model.variant = Variant::Ohgesture;
+        config
+    }
+
+    #[test]
+    fn leftovers_of_a_killed_run_are_removed_and_checkpoints_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        let config = tiny_config(3);
+        let w = Weights::init(config.model.clone(), 1);
+        let opt = AdamW::new(&w);
+        save(dir.path(), &Saved { step: 0, weights: &w, optimizer: &opt, config: &config, stats: None })
+            .unwrap();
+        let ckpts = dir.path().join(CHECKPOINTS);
+        for debris in [".step-0000004.partial", ".step-0000002.removing"] {
+            std::fs::create_dir(ckpts.join(debris)).unwrap();
+            std::fs::write(ckpts.join(debris).join(MODEL_FILE), b"half").unwrap();
+        }
+        std::fs::write(dir.path().join(".ohgesture-abc.tmp"), b"half").unwrap();
+        std::fs::write(ckpts.join(".ohgesture-def.tmp"), b"half").unwrap();
+        // Names that only look similar are not ours to delete.
+        std::fs::write(dir.path().join("notes.tmp"), b"mine").unwrap();
+        assert_eq!(remove_leftovers(dir.path()).unwrap(), 4);
+        let mut left: Vec<String> = std::fs::read_dir(&ckpts)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        left.sort();
+        assert_eq!(left, ["step-0000000"]);
+        assert!(dir.path().join("notes.tmp").is_file());
+        assert_eq!(remove_leftovers(dir.path()).unwrap(), 0);
+        load(&step_dir(dir.path(), 0), &config.model, 0).unwrap();
+    }
+
+    #[test]
+    fn saved_files_are_byte_identical_for_equal_state() {
+        let config = tiny_config(2);
+        let w = Weights::init(config.model.clone(), 7);
+        let opt = AdamW { step: 5, ..AdamW::new(&w) };
+        let write = || {
+            let dir = tempfile::tempdir().unwrap();
+            let saved = Saved { step: 5, weights: &w, optimizer: &opt, config: &config, stats: None };
+            save(dir.path(), &saved).unwrap();
+            [MODEL_FILE, OPTIMIZER_FILE, TRAIN_FILE, model::checkpoint::CONFIG_FILE]
+                .map(|f| std::fs::read(step_dir(dir.path(), 5).join(f)).unwrap())
+        };
+        // HashMaps differ in order between instances too, so a few writes would catch unsorted metadata.
+        let first = write();
+        for _ in 0..4 {
+            assert!(write() == first, "a checkpoint's bytes changed between identical saves");
+        }
+    }
+
+    #[test]
+    fn checkpoints_round_trip_and_old_ones_are_removed() {
+        let dir = tempfile::tempdir().unwrap();
+        let config = tiny_config(2);
         let w = Weights::init(config.model.clone(), 1);
         let mut opt = AdamW::new(&w);
         opt.m.output.b[2] = 0.25;

@@ -85,6 +85,7 @@ pub fn train(
     }
     std::fs::create_dir_all(run_dir).map_err(|e| Error::io(run_dir, e))?;
     let stats = stats_bytes(&opts, run_dir, &config.model)?;
+    run_dir::remove_leftovers(run_dir)?;
     let (weights, optimizer, entries) = start(&config, run_dir, &opts)?;
     let first_step = optimizer.step;
     let engine = engine::open(opts.devices, weights, optimizer)?;
@@ -129,9 +130,9 @@ impl Run<'_> {
     /// Steps until `config.steps` or until `stop` is set, logging, validating and saving on schedule.
     fn until_done(&mut self, stop: &AtomicBool, progress: &mut dyn FnMut(&Progress)) -> Result<Summary> {
         let c = self.config;
-        if self.first_step == 0 {
-            self.save()?;
-        }
+        // A fresh run saves step 0; a resumed one rewrites the root, log and plot from its checkpoint,
+        // which a killed process may have left a step ahead or mixed from two checkpoints.
+        self.save()?;
         let mut timer = (Instant::now(), 0usize);
         while self.engine.steps() < c.steps {
             if stop.load(Ordering::SeqCst) {

@@ -29,6 +29,46 @@ pub struct WavLmConfig {
     pub feat_extract_activation: String,
 }
 
+/// The longest hop and kernel accepted, in samples (WavLM-Large hops 320 and its widest kernel is 10).
+const MAX_HOP: usize = 1 << 16;
+
+/// unilm's `conv_feature_layers`, a Python expression such as `[(512,10,5)] + [(512,3,2)] * 4`: a sum of
+/// lists of `(dim, kernel, stride)` tuples, each list optionally repeated. Returns the layers in order.
+fn conv_layers(expr: &str) -> std::result::Result<Vec<(usize, usize, usize)>, String> {
+    let mut layers = Vec::new();
+    for term in expr.split('+') {
+        let (list, times) = match term.rsplit_once('*') {
+            Some((list, n)) => {
+                (list, n.trim().parse::<usize>().map_err(|_| format!("'{}' is not a count", n.trim()))?)
+            }
+            None => (term, 1),
+        };
+        let inner = list.trim().strip_prefix('[').and_then(|l| l.strip_suffix(']'));
+        let inner = inner.ok_or_else(|| format!("'{}' is not a [...] list", list.trim()))?;
+        let mut tuples = Vec::new();
+        for tuple in inner.split(')').map(str::trim).filter(|t| !t.is_empty()) {
+            let body = tuple.trim_start_matches(',').trim().strip_prefix('(');
+            let body = body.ok_or_else(|| format!("'{tuple})' is not a (dim, kernel, stride) tuple"))?;
+            let n: Vec<usize> = body
+                .split(',')
+                .map(|x| x.trim().parse())
+                .collect::<std::result::Result<_, _>>()
+                .map_err(|_| format!("'({body})' is not three integers"))?;
+            let [dim, kernel, stride] = n[..] else {
+                return Err(format!("'({body})' is not three integers"));
+            };
+            tuples.push((dim, kernel, stride));
+        }
+        if times > 64 || layers.len() + tuples.len() * times > 64 {
+            return Err("more than 64 conv layers".into());
+        }
+        for _ in 0..times {
+            layers.extend_from_slice(&tuples);
+        }
+    }
+    Ok(layers)
+}
+
 impl Default for WavLmConfig {
     fn default() -> Self {
         Self::large()
@@ -69,6 +109,63 @@ impl WavLmConfig {
         Ok(config)
     }
 
+    /// The structure of an original (microsoft/unilm) checkpoint, from the `cfg` dict that
+    /// `WavLM-Large.pt` carries beside its weights. Keys it lacks take unilm's `WavLMConfig` defaults
+    /// (WavLM-Base's), as unilm's own loader does; the result is checked by [`Self::validate`].
+    pub fn from_unilm(cfg: &serde_json::Map<String, serde_json::Value>) -> std::result::Result<Self, String> {
+        let int = |key: &str, default: usize| -> std::result::Result<usize, String> {
+            cfg.get(key).map_or(Ok(default), |v| {
+                v.as_u64()
+                    .map(|n| n as usize)
+                    .ok_or_else(|| format!("cfg.{key}: expected an integer, found {v}"))
+            })
+        };
+        let flag = |key: &str, default: bool| -> std::result::Result<bool, String> {
+            cfg.get(key).map_or(Ok(default), |v| {
+                v.as_bool().ok_or_else(|| format!("cfg.{key}: expected a bool, found {v}"))
+            })
+        };
+        let text = |key: &str, default: &str| -> std::result::Result<String, String> {
+            cfg.get(key).map_or(Ok(default.to_string()), |v| {
+                v.as_str()
+                    .map(str::to_string)
+                    .ok_or_else(|| format!("cfg.{key}: expected a string, found {v}"))
+            })
+        };
+        let layers =
+            conv_layers(&text("conv_feature_layers", "[(512,10,5)] + [(512,3,2)] * 4 + [(512,2,2)] * 2")?)
+                .map_err(|e| format!("cfg.conv_feature_layers: {e}"))?;
+        let config = Self {
+            hidden_size: int("encoder_embed_dim", 768)?,
+            num_hidden_layers: int("encoder_layers", 12)?,
+            num_attention_heads: int("encoder_attention_heads", 12)?,
+            intermediate_size: int("encoder_ffn_embed_dim", 3072)?,
+            conv_dim: layers.iter().map(|l| l.0).collect(),
+            conv_kernel: layers.iter().map(|l| l.1).collect(),
+            conv_stride: layers.iter().map(|l| l.2).collect(),
+            conv_bias: flag("conv_bias", false)?,
+            num_conv_pos_embeddings: int("conv_pos", 128)?,
+            num_conv_pos_embedding_groups: int("conv_pos_groups", 16)?,
+            num_buckets: int("num_buckets", 320)?,
+            max_bucket_distance: int("max_distance", 1280)?,
+            layer_norm_eps: 1e-5,
+            feat_extract_norm: match text("extractor_mode", "default")?.as_str() {
+                "layer_norm" => "layer".into(),
+                _ => "group".into(),
+            },
+            do_stable_layer_norm: flag("layer_norm_first", false)?,
+            hidden_act: text("activation_fn", "gelu")?,
+            feat_extract_activation: "gelu".into(),
+        };
+        if !flag("relative_position_embedding", false)? || !flag("gru_rel_pos", false)? {
+            return Err(
+                "cfg: only relative_position_embedding and gru_rel_pos (WavLM-Large) are implemented".into(),
+            );
+        }
+        config.validate()?;
+        Ok(config)
+    }
+
     /// Checks that this is a structure the implementation supports.
     pub fn validate(&self) -> std::result::Result<(), String> {
         let n = self.conv_dim.len();
@@ -82,6 +179,13 @@ impl WavLmConfig {
         }
         if self.conv_kernel.contains(&0) || self.conv_stride.contains(&0) || self.conv_dim.contains(&0) {
             return Err("conv_dim, conv_kernel and conv_stride must be positive".into());
+        }
+        let hop =
+            self.conv_stride.iter().try_fold(1usize, |h, &s| h.checked_mul(s).filter(|&h| h <= MAX_HOP));
+        if hop.is_none() || self.conv_kernel.iter().any(|&k| k > MAX_HOP) {
+            return Err(format!(
+                "conv kernels and the product of conv strides must be at most {MAX_HOP} samples"
+            ));
         }
         if self.feat_extract_norm != "layer" || !self.do_stable_layer_norm {
             return Err(format!(
@@ -151,6 +255,45 @@ impl WavLmConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn unilm_cfg_gives_the_same_structure_as_hugging_face() {
+        let cfg = serde_json::json!({
+            "extractor_mode": "layer_norm", "encoder_layers": 24, "encoder_embed_dim": 1024,
+            "encoder_ffn_embed_dim": 4096, "encoder_attention_heads": 16, "activation_fn": "gelu",
+            "layer_norm_first": true, "conv_feature_layers": "[(512,10,5)] + [(512,3,2)] * 4 + [(512,2,2)] * 2",
+            "conv_bias": false, "conv_pos": 128, "conv_pos_groups": 16, "relative_position_embedding": true,
+            "num_buckets": 320, "max_distance": 800, "gru_rel_pos": true, "dropout": 0.1,
+        });
+        assert_eq!(WavLmConfig::from_unilm(cfg.as_object().unwrap()).unwrap(), WavLmConfig::large());
+    }
+
+    #[test]
+    fn bad_unilm_cfgs_name_the_key() {
+        let cases = [
+            (serde_json::json!({"encoder_layers": "two"}), "cfg.encoder_layers"),
+            (serde_json::json!({"relative_position_embedding": false}), "relative_position_embedding"),
+            (
+                serde_json::json!({"relative_position_embedding": true, "gru_rel_pos": true,
+                    "conv_feature_layers": "[(512,10)]"}),
+                "cfg.conv_feature_layers",
+            ),
+            (
+                serde_json::json!({"relative_position_embedding": true, "gru_rel_pos": true,
+                    "conv_feature_layers": "[(512,2,2)] * 1000"}),
+                "64 conv layers",
+            ),
+            (
+                serde_json::json!({"relative_position_embedding": true, "gru_rel_pos": true,
+                    "conv_feature_layers": "[(512,10,4294967296)] * 3"}),
+                "at most 65536",
+            ),
+        ];
+        for (cfg, expected) in cases {
+            let err = WavLmConfig::from_unilm(cfg.as_object().unwrap()).unwrap_err();
+            assert!(err.contains(expected), "{err}");
+        }
+    }
 
     #[test]
     fn large_geometry_matches_the_peers() {

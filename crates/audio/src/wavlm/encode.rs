@@ -58,20 +58,39 @@ impl WavLm {
     /// Features at 20 fps for a 16 kHz signal: (`len·20 // 16000` × hidden).
     pub fn encode_motion_rate(&self, samples: &[f32], layer: Layer, progress: Progress) -> Result<Mat> {
         let n_frames = samples.len() * 20 / 16_000;
-        let step = WINDOW_FRAMES - CONTEXT_FRAMES;
-        let windows = n_frames.div_ceil(step);
+        let windows = n_frames.div_ceil(WINDOW_FRAMES - CONTEXT_FRAMES);
         let hidden = self.config().hidden_size;
         let mut out = Mat { rows: 0, cols: hidden, data: Vec::with_capacity(n_frames * hidden) };
         for i in 0..windows {
-            let window =
-                padded_slice(samples, (i * NEW_SAMPLES) as isize - CONTEXT_SAMPLES as isize, WINDOW_SAMPLES);
-            let frames = interpolate_align_corners(&self.features(&window, layer)?, WINDOW_FRAMES);
-            out.data.extend_from_slice(&frames.data[CONTEXT_FRAMES * hidden..]);
-            out.rows += step;
+            let frames = self.motion_rate_chunk(samples, 0, i, layer)?;
+            out.data.extend_from_slice(&frames.data);
+            out.rows += frames.rows;
             progress(i + 1, windows);
         }
         truncate_rows(&mut out, n_frames);
         Ok(out)
+    }
+
+    /// Chunk `i` of [`WavLm::encode_motion_rate`]: its 80 frames (times `4i` s to `4(i + 1)` s), from
+    /// samples `[64 000 i − 6 400, 64 000 (i + 1))` of a signal of which `part` holds the samples from
+    /// `offset` on (zeros before the signal and past `part`'s end, as past the signal's). Each chunk
+    /// depends on those samples only, so a stream encodes each once and gets the whole file's frames.
+    /// Errors when `part` starts after the chunk's first sample.
+    pub fn motion_rate_chunk(&self, part: &[f32], offset: usize, i: usize, layer: Layer) -> Result<Mat> {
+        let start = (i * NEW_SAMPLES) as isize - CONTEXT_SAMPLES as isize;
+        if (start.max(0) as usize) < offset {
+            return Err(Error::Input {
+                what: format!("WavLM chunk {i} reads from sample {start}, the part starts at {offset}"),
+            });
+        }
+        let window = padded_slice(part, start - offset as isize, WINDOW_SAMPLES);
+        let frames = interpolate_align_corners(&self.features(&window, layer)?, WINDOW_FRAMES);
+        let hidden = frames.cols;
+        Ok(Mat {
+            rows: WINDOW_FRAMES - CONTEXT_FRAMES,
+            cols: hidden,
+            data: frames.data[CONTEXT_FRAMES * hidden..].to_vec(),
+        })
     }
 
     /// Features at the model's own rate (50 Hz): (`config.n_frames(len)` × hidden).

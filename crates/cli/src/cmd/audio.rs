@@ -40,7 +40,8 @@ pub struct EncodeArgs {
     #[arg(long, value_enum, default_value = "wavlm")]
     encoder: Encoder,
     /// WavLM weights: a .safetensors or PyTorch .pt/.bin file, or a Hugging Face folder (config.json
-    /// beside model.safetensors or pytorch_model.bin). Without a config.json: WavLM-Large.
+    /// beside model.safetensors or pytorch_model.bin). The structure comes from --config, else the
+    /// cfg an original (unilm) .pt carries, else a config.json beside the weights, else WavLM-Large.
     #[arg(long)]
     weights: Option<PathBuf>,
     /// A WavLM config.json to use instead of the one beside the weights.
@@ -157,15 +158,57 @@ fn encode_wavlm(args: &EncodeArgs, samples: &[f32], fps: Option<f64>) -> anyhow:
     Ok(result?)
 }
 
-/// A WavLM from safetensors (the audio crate) or a PyTorch pickle (crate `model`'s safe reader).
+/// A WavLM from safetensors (the audio crate) or a PyTorch pickle (crate `model`'s safe reader). The
+/// structure is, in this order: `config`, the `cfg` an original (unilm) checkpoint carries, a
+/// `config.json` beside the weights, WavLM-Large.
 pub(crate) fn load_wavlm(weights: &Path, config: Option<&Path>) -> anyhow::Result<WavLm> {
     let files = WeightFiles::locate(weights, config)?;
     if !files.is_pickle() {
         return Ok(WavLm::load(weights, config)?);
     }
-    let cfg = files.load_config()?;
-    let state = model::checkpoint::read_pt(&files.weights)?;
-    let named = state.into_iter().map(|(k, t)| (k, audio::wavlm::Tensor { shape: t.shape, data: t.data }));
+    let pt = model::checkpoint::read_pt_file(&files.weights)?;
+    let own = pt.extras.iter().find(|(k, _)| k == "cfg").map(|(_, v)| v);
+    let cfg = match (config, own) {
+        (None, Some(own)) => {
+            unilm_config(own).with_context(|| format!("{}: its cfg", files.weights.display()))?
+        }
+        _ => files.load_config()?,
+    };
+    let named =
+        pt.tensors.into_iter().map(|(k, t)| (k, audio::wavlm::Tensor { shape: t.shape, data: t.data }));
     let mut tensors = TensorMap::from_named(&files.weights, named)?;
     Ok(WavLm::from_tensors(cfg, &mut tensors)?)
+}
+
+/// The WavLM structure of a unilm checkpoint's pickled `cfg` dict.
+fn unilm_config(cfg: &model::checkpoint::pickle::Value) -> anyhow::Result<audio::wavlm::WavLmConfig> {
+    let Some(serde_json::Value::Object(map)) = pickle_json(cfg) else {
+        anyhow::bail!("expected a dict of plain values");
+    };
+    audio::wavlm::WavLmConfig::from_unilm(&map).map_err(anyhow::Error::msg)
+}
+
+/// A pickled plain value (numbers, strings, lists, dicts with string keys) as JSON; `None` for
+/// anything else.
+fn pickle_json(v: &model::checkpoint::pickle::Value) -> Option<serde_json::Value> {
+    use model::checkpoint::pickle::Value as P;
+    use serde_json::Value as J;
+    Some(match v {
+        P::None => J::Null,
+        P::Bool(b) => J::Bool(*b),
+        P::Int(i) => J::from(*i),
+        P::Float(f) => J::from(*f),
+        P::Str(s) => J::String(s.clone()),
+        P::Tuple(items) | P::List(items) => J::Array(items.iter().map(pickle_json).collect::<Option<_>>()?),
+        P::Dict(pairs) => J::Object(
+            pairs
+                .iter()
+                .map(|(k, v)| match k {
+                    P::Str(k) => Some((k.clone(), pickle_json(v)?)),
+                    _ => None,
+                })
+                .collect::<Option<_>>()?,
+        ),
+        _ => return None,
+    })
 }

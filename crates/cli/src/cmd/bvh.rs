@@ -16,7 +16,8 @@ pub enum Command {
         /// Print JSON on stdout: {"joints":[{"name","parent","channels","offset"}…],"frames","frame_time","duration_s"}.
         #[arg(long)]
         json: bool,
-        /// Accept a `Frames:` count that disagrees with the motion lines (read what is there, warn).
+        /// Accept a `Frames:` count larger than the motion lines present (read what is there, warn).
+        /// Lines beyond the count are always left, with a warning.
         #[arg(long)]
         lenient: bool,
     },
@@ -30,7 +31,8 @@ pub enum Command {
         /// Resample to this many frames per second (slerp for rotations, linear for positions).
         #[arg(long)]
         fps: Option<f64>,
-        /// Accept a `Frames:` count that disagrees with the motion lines (read what is there, warn).
+        /// Accept a `Frames:` count larger than the motion lines present (read what is there, warn).
+        /// Lines beyond the count are always left, with a warning.
         #[arg(long)]
         lenient: bool,
     },

@@ -43,7 +43,7 @@ pub struct EncodeArgs {
     /// folder holding either.
     #[arg(long)]
     stats: Option<PathBuf>,
-    /// Accept a `Frames:` count that disagrees with the motion lines.
+    /// Accept a `Frames:` count larger than the motion lines present (read what is there, warn).
     #[arg(long)]
     lenient: bool,
     /// Print a JSON summary on stdout.

@@ -93,6 +93,15 @@ pub struct ServeArgs {
     /// Most reverse steps a request may ask for.
     #[arg(long, default_value_t = 1000)]
     max_steps: usize,
+    /// Time a request body may take to arrive, in seconds (408 past it).
+    #[arg(long, default_value_t = 30.0)]
+    body_timeout_s: f64,
+    /// Seconds a stream client may send nothing while it still owes speech (then an error frame).
+    #[arg(long, default_value_t = 30.0)]
+    stream_idle_s: f64,
+    /// Wall time per stream, in seconds from its opening (then an error frame).
+    #[arg(long, default_value_t = 300.0)]
+    stream_timeout_s: f64,
     /// Seconds a refused client is told to wait (Retry-After).
     #[arg(long, default_value_t = 2)]
     retry_after_s: u32,
@@ -114,6 +123,16 @@ pub fn view(args: ViewArgs) -> anyhow::Result<()> {
 }
 
 pub fn serve(args: ServeArgs) -> anyhow::Result<()> {
+    // The limits first: a bad flag fails before the checkpoint is loaded.
+    let limits = Limits {
+        max_body_bytes: (args.max_body_mb * 1024.0 * 1024.0) as usize,
+        max_seconds: args.max_seconds,
+        timeout: seconds(args.timeout_s, "--timeout-s")?,
+        max_steps: args.max_steps,
+        body_timeout: seconds(args.body_timeout_s, "--body-timeout-s")?,
+        stream_idle: seconds(args.stream_idle_s, "--stream-idle-s")?,
+        stream_timeout: seconds(args.stream_timeout_s, "--stream-timeout-s")?,
+    };
     let generator = Generator::load_on(&args.checkpoint, args.variant, args.stats.as_deref(), args.device)?;
     let generator = match &args.wavlm {
         Some(weights) => generator.with_wavlm(super::audio::load_wavlm(weights, None)?),
@@ -132,12 +151,6 @@ pub fn serve(args: ServeArgs) -> anyhow::Result<()> {
         )),
         None => None,
     };
-    let limits = Limits {
-        max_body_bytes: (args.max_body_mb * 1024.0 * 1024.0) as usize,
-        max_seconds: args.max_seconds,
-        timeout: Duration::try_from_secs_f64(args.timeout_s).context("--timeout-s")?,
-        max_steps: args.max_steps,
-    };
     let service = Service {
         generator: Arc::new(generator),
         vectors,
@@ -147,6 +160,14 @@ pub fn serve(args: ServeArgs) -> anyhow::Result<()> {
     let json = args.json;
     serve::serve_blocking(args.addr, args.public, service.router(), |addr| announce(addr, json, false))?;
     Ok(())
+}
+
+/// A positive time limit from a flag's seconds.
+fn seconds(value: f64, flag: &'static str) -> anyhow::Result<Duration> {
+    match Duration::try_from_secs_f64(value) {
+        Ok(d) if !d.is_zero() => Ok(d),
+        _ => anyhow::bail!("{flag} {value}: expected a positive number of seconds"),
+    }
 }
 
 /// Prints the URL on stdout (the first line a script reads) and opens it if asked.

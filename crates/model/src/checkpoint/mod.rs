@@ -6,7 +6,7 @@ pub mod pickle;
 mod pt;
 mod st;
 
-pub use pt::read_pt;
+pub use pt::{read_pt, read_pt_file, PtFile};
 pub use st::{read_safetensors, write_safetensors};
 
 use std::collections::HashMap;

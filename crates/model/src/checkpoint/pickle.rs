@@ -51,6 +51,25 @@ pub enum Value {
     Callable(GlobalValue),
 }
 
+impl Value {
+    /// The number of values in `self` (itself and everything inside it), counted up to `limit`.
+    fn count(&self, limit: usize) -> usize {
+        let items: &[Value] = match self {
+            Value::Tuple(v) | Value::List(v) => v,
+            Value::Dict(pairs) => {
+                return pairs
+                    .iter()
+                    .try_fold(1, |n: usize, (k, v)| {
+                        (n < limit).then(|| n + k.count(limit - n) + v.count(limit - n))
+                    })
+                    .unwrap_or(limit);
+            }
+            _ => return 1,
+        };
+        items.iter().try_fold(1, |n: usize, v| (n < limit).then(|| n + v.count(limit - n))).unwrap_or(limit)
+    }
+}
+
 /// An allowed global, opaque outside this module.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GlobalValue(Global);
@@ -134,12 +153,23 @@ impl<'a> Reader<'a> {
     }
 }
 
+/// Most values the stack may hold at once. `torch.save` batches SETITEMS by 1000 pairs, so a state
+/// dict needs about 2000; the bound keeps nesting (and the recursion of dropping it) shallow.
+const MAX_STACK: usize = 1 << 13;
+
+/// Most values the memo may copy in all. The memo copies what it stores and what it fetches (a state
+/// dict stores only scalars, strings and tensor views), so without a bound a pickle of a few hundred
+/// bytes that fetches a list into itself could double it at every step.
+const MAX_COPIED: usize = 1 << 22;
+
 /// The interpreter state: the value stack, the mark stack and the memo.
 #[derive(Default)]
 struct Machine {
     stack: Vec<Value>,
     marks: Vec<usize>,
     memo: HashMap<usize, Value>,
+    /// Values copied through the memo so far, against [`MAX_COPIED`].
+    copied: usize,
 }
 
 impl Machine {
@@ -162,17 +192,29 @@ impl Machine {
             None => bad("stack underflow"),
         }
     }
-    fn memo_get(&self, i: usize) -> Res<Value> {
-        match self.memo.get(&i) {
-            Some(v) => Ok(v.clone()),
-            None => bad(format!("memo entry {i} is unset")),
+    fn push(&mut self, v: Value) -> Res<()> {
+        if self.stack.len() >= MAX_STACK {
+            return bad(format!("more than {MAX_STACK} values on the stack"));
         }
+        self.stack.push(v);
+        Ok(())
+    }
+    /// A copy of `v`, counted against [`MAX_COPIED`] before it is made.
+    fn copy(copied: &mut usize, v: &Value) -> Res<Value> {
+        *copied += v.count(MAX_COPIED - *copied + 1);
+        if *copied > MAX_COPIED {
+            return bad(format!("the memo copies more than {MAX_COPIED} values"));
+        }
+        Ok(v.clone())
+    }
+    fn memo_get(&mut self, i: usize) -> Res<()> {
+        let Some(v) = self.memo.get(&i) else { return bad(format!("memo entry {i} is unset")) };
+        let v = Self::copy(&mut self.copied, v)?;
+        self.push(v)
     }
     fn memo_put(&mut self, i: usize) -> Res<()> {
-        let v = match self.stack.last() {
-            Some(v) => v.clone(),
-            None => return bad("memoizing an empty stack"),
-        };
+        let Some(v) = self.stack.last() else { return bad("memoizing an empty stack") };
+        let v = Self::copy(&mut self.copied, v)?;
         self.memo.insert(i, v);
         Ok(())
     }
@@ -192,8 +234,7 @@ impl Machine {
             return bad("stack underflow in TUPLE");
         }
         let items = self.stack.split_off(self.stack.len() - n);
-        self.stack.push(Value::Tuple(items));
-        Ok(())
+        self.push(Value::Tuple(items))
     }
 }
 
@@ -216,29 +257,29 @@ pub fn unpickle(bytes: &[u8]) -> Res<Value> {
             b'c' => {
                 let module = r.line()?.to_string();
                 let name = r.line()?;
-                m.stack.push(resolve_global(&module, name)?);
+                m.push(resolve_global(&module, name)?)?;
             }
             0x93 => {
                 let (Value::Str(name), Value::Str(module)) = (m.pop()?, m.pop()?) else {
                     return bad("STACK_GLOBAL needs two strings");
                 };
-                m.stack.push(resolve_global(&module, &name)?);
+                m.push(resolve_global(&module, &name)?)?;
             }
             b'q' => m.memo_put(r.u8()? as usize)?,
             b'r' => m.memo_put(r.u32()?)?,
             0x94 => m.memo_put(m.memo.len())?,
-            b'h' => m.stack.push(m.memo_get(r.u8()? as usize)?),
-            b'j' => m.stack.push(m.memo_get(r.u32()?)?),
-            b')' => m.stack.push(Value::Tuple(Vec::new())),
+            b'h' => m.memo_get(r.u8()? as usize)?,
+            b'j' => m.memo_get(r.u32()?)?,
+            b')' => m.push(Value::Tuple(Vec::new()))?,
             b't' => {
                 let items = m.pop_mark()?;
-                m.stack.push(Value::Tuple(items));
+                m.push(Value::Tuple(items))?;
             }
             0x85 => m.tuple(1)?,
             0x86 => m.tuple(2)?,
             0x87 => m.tuple(3)?,
-            b'}' => m.stack.push(Value::Dict(Vec::new())),
-            b']' => m.stack.push(Value::List(Vec::new())),
+            b'}' => m.push(Value::Dict(Vec::new()))?,
+            b']' => m.push(Value::List(Vec::new()))?,
             b'a' => {
                 let v = m.pop()?;
                 let Value::List(l) = m.top()? else { return bad("APPEND on a non-list") };
@@ -258,9 +299,9 @@ pub fn unpickle(bytes: &[u8]) -> Res<Value> {
                 let items = m.pop_mark()?;
                 m.set_items(items)?;
             }
-            b'J' => m.stack.push(Value::Int(r.i32()?)),
-            b'K' => m.stack.push(Value::Int(r.u8()? as i64)),
-            b'M' => m.stack.push(Value::Int(r.u16()? as i64)),
+            b'J' => m.push(Value::Int(r.i32()?))?,
+            b'K' => m.push(Value::Int(r.u8()? as i64))?,
+            b'M' => m.push(Value::Int(r.u16()? as i64))?,
             0x8a => {
                 let n = r.u8()? as usize;
                 let b = r.take(n)?;
@@ -274,36 +315,36 @@ pub fn unpickle(bytes: &[u8]) -> Res<Value> {
                 if n > 0 && n < 8 && b[n - 1] & 0x80 != 0 {
                     v -= 1i64 << (8 * n);
                 }
-                m.stack.push(Value::Int(v));
+                m.push(Value::Int(v))?;
             }
-            b'G' => m.stack.push(Value::Float(f64::from_be_bytes(r.take(8)?.try_into().unwrap()))),
+            b'G' => m.push(Value::Float(f64::from_be_bytes(r.take(8)?.try_into().unwrap())))?,
             b'X' => {
                 let n = r.u32()?;
-                m.stack.push(Value::Str(r.utf8(n)?));
+                m.push(Value::Str(r.utf8(n)?))?;
             }
             0x8c => {
                 let n = r.u8()? as usize;
-                m.stack.push(Value::Str(r.utf8(n)?));
+                m.push(Value::Str(r.utf8(n)?))?;
             }
             b'U' => {
                 let n = r.u8()? as usize;
-                m.stack.push(Value::Str(r.utf8(n)?));
+                m.push(Value::Str(r.utf8(n)?))?;
             }
             b'T' => {
                 let n = r.u32()?;
-                m.stack.push(Value::Str(r.utf8(n)?));
+                m.push(Value::Str(r.utf8(n)?))?;
             }
-            0x88 => m.stack.push(Value::Bool(true)),
-            0x89 => m.stack.push(Value::Bool(false)),
-            b'N' => m.stack.push(Value::None),
+            0x88 => m.push(Value::Bool(true))?,
+            0x89 => m.push(Value::Bool(false))?,
+            b'N' => m.push(Value::None)?,
             b'Q' => {
                 let pid = m.pop()?;
-                m.stack.push(persistent_load(pid)?);
+                m.push(persistent_load(pid)?)?;
             }
             b'R' => {
                 let args = m.pop()?;
                 let f = m.pop()?;
-                m.stack.push(reduce(f, args)?);
+                m.push(reduce(f, args)?)?;
             }
             b'b' => {
                 // BUILD: state for the object below. A state dict's `_metadata` and tensor state are
@@ -405,6 +446,29 @@ mod tests {
         p.extend(b"K\x00K\x02K\x03\x86K\x03K\x01\x86\x89h\x00)Rtq\x01R");
         p.extend(b"u}b.");
         p
+    }
+
+    /// A list fetched from the memo and appended to itself doubles at every step.
+    #[test]
+    fn a_self_doubling_pickle_is_refused() {
+        let mut p = vec![0x80, 2, b']'];
+        for _ in 0..64 {
+            p.extend(b"q\x00h\x00a");
+        }
+        p.push(b'.');
+        let Err(PickleError::Malformed(m)) = unpickle(&p) else { panic!("accepted") };
+        assert!(m.contains("copies more than"), "{m}");
+    }
+
+    /// Lists nested as deep as the stack allows stay within the bound.
+    #[test]
+    fn a_deeply_nested_pickle_is_refused() {
+        let mut p = vec![0x80, 2];
+        p.extend(std::iter::repeat_n(b']', 100_000));
+        p.extend(std::iter::repeat_n(b'a', 99_999));
+        p.push(b'.');
+        let Err(PickleError::Malformed(m)) = unpickle(&p) else { panic!("accepted") };
+        assert!(m.contains("on the stack"), "{m}");
     }
 
     #[test]

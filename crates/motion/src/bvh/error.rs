@@ -59,8 +59,8 @@ pub enum SyntaxError {
     #[error("motion line of frame {frame} has {found} values, expected {expected} (the channels of the hierarchy)")]
     ValueCount { frame: usize, expected: usize, found: usize },
     #[error(
-        "'Frames: {declared}' disagrees with the {found} motion lines present \
-         (a lenient read takes {lenient} frames and warns)"
+        "'Frames: {declared}' but only {found} motion lines are present \
+         (a lenient read takes those {found} and warns)"
     )]
-    FrameCount { declared: usize, found: usize, lenient: usize },
+    MissingFrames { declared: usize, found: usize },
 }

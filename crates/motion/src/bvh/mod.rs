@@ -15,8 +15,8 @@ use std::path::Path;
 /// How strictly to read.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ReadOptions {
-    /// Accept a `Frames:` count that disagrees with the motion lines: read the lines present (at most
-    /// the declared number) and log a warning, instead of failing.
+    /// Accept a `Frames:` count larger than the motion lines present: read the lines there are and log a
+    /// warning, instead of failing. (Lines beyond the count are always left with a warning.)
     pub lenient: bool,
 }
 

@@ -309,7 +309,8 @@ impl<'a> Reader<'a> {
     }
 
     /// The motion lines: `declared` of them, each with the skeleton's channel count of values. Blank
-    /// lines are skipped. A count that disagrees with `declared` is an error, or (lenient) a warning.
+    /// lines are skipped. Lines beyond `declared` (assimp writes one more than it declares) are left
+    /// with a warning; fewer lines than declared are an error, or (lenient) a warning.
     fn motion(
         &mut self,
         skeleton: &Skeleton,
@@ -327,18 +328,18 @@ impl<'a> Reader<'a> {
             }
             if frames == declared {
                 let found = declared + 1 + self.count_nonblank_lines();
-                let kind = SyntaxError::FrameCount { declared, found, lenient: declared };
-                if !opts.lenient {
-                    return Err(self.err(line, kind));
-                }
-                tracing::warn!("{}: {} (from line {line})", self.path.display(), kind);
+                tracing::warn!(
+                    "{}:{line}: 'Frames: {declared}' but {found} motion lines are present; reading the first \
+                     {declared}",
+                    self.path.display()
+                );
                 return Ok(values);
             }
             self.motion_line(line_text, line, frames, skeleton, &mut values)?;
             frames += 1;
         }
         if frames < declared {
-            let kind = SyntaxError::FrameCount { declared, found: frames, lenient: frames };
+            let kind = SyntaxError::MissingFrames { declared, found: frames };
             if !opts.lenient {
                 return Err(self.err(frames_line, kind));
             }

@@ -271,12 +271,12 @@ fn repeated_or_missing_parts_of_a_joint() {
 }
 
 #[test]
-fn frames_disagreeing_with_the_lines_is_an_error_unless_lenient() {
+fn extra_motion_lines_are_left_and_missing_ones_are_an_error_unless_lenient() {
     let more = edit(17, Some("Frames: 1"));
-    fails_at(&more, 20, &["'Frames: 1' disagrees with the 2 motion lines present", "lenient read takes 1"]);
+    assert_eq!(parse(&more).unwrap().frames(), 1);
     assert_eq!(lenient(&more).unwrap().frames(), 1);
     let fewer = edit(17, Some("Frames: 5"));
-    fails_at(&fewer, 17, &["'Frames: 5' disagrees with the 2 motion lines present", "lenient read takes 2"]);
+    fails_at(&fewer, 17, &["'Frames: 5' but only 2 motion lines are present", "lenient read takes those 2"]);
     assert_eq!(lenient(&fewer).unwrap(), parse(SMALL).unwrap());
 }
 

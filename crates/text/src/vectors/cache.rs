@@ -95,13 +95,14 @@ impl Header {
         let len = bytes.len() as u64;
         let fits =
             |off: u64, size: Option<u64>| size.and_then(|s| off.checked_add(s)).is_some_and(|end| end <= len);
-        let ok = fits(h.offsets_offset, (h.n_words + 1).checked_mul(8))
+        let ok = fits(h.offsets_offset, h.n_words.checked_add(1).and_then(|n| n.checked_mul(8)))
             && fits(h.blob_offset, Some(h.blob_len))
             && fits(h.table_offset, h.table_slots.checked_mul(4))
             && h.table_slots.is_power_of_two()
             && h.table_slots > h.n_words
             && h.n_words.checked_add(h.bucket).is_some_and(|rows| rows <= h.matrix_rows)
-            && (h.matrix_in_source || fits(h.matrix_offset, h.matrix_rows.checked_mul(h.dim * 4)));
+            && (h.matrix_in_source
+                || fits(h.matrix_offset, h.dim.checked_mul(4).and_then(|w| h.matrix_rows.checked_mul(w))));
         ok.then_some(h)
     }
 }
@@ -275,5 +276,22 @@ mod tests {
         assert_eq!(view.find(b"c"), None);
         assert_eq!(view.word(1), b"bb");
         assert!(Header::read(&bytes[..bytes.len() - 1]).is_none(), "a truncated cache is rejected");
+    }
+
+    /// A corrupted cache whose counts overflow is rejected, not a panic.
+    #[test]
+    fn overflowing_counts_are_rejected() {
+        let mut b = Builder::new(std::io::Cursor::new(Vec::new())).unwrap();
+        b.push_word(b"a");
+        b.push_values(&[1.0]).unwrap();
+        let header = Header { dim: 1, matrix_offset: HEADER_LEN as u64, matrix_rows: 1, ..Header::default() };
+        let mut bytes = b.finish(header).unwrap().0.into_inner();
+        for field in [4, 5] {
+            let mut bad = bytes.clone();
+            bad[8 + 8 * field..16 + 8 * field].copy_from_slice(&u64::MAX.to_le_bytes());
+            assert!(Header::read(&bad).is_none(), "field {field}");
+        }
+        bytes.truncate(HEADER_LEN - 1);
+        assert!(Header::read(&bytes).is_none());
     }
 }

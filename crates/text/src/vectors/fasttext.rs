@@ -120,8 +120,11 @@ pub fn read(bytes: &[u8]) -> Result<BinModel, ParseError> {
     }
     let ntokens = r.i64("ntokens")?;
     let prune = if new_format { r.i64("pruneidx_size")? } else { 0 };
-    let mut words = Vec::with_capacity(size as usize);
-    let mut counts = Vec::with_capacity(size as usize);
+    // Each entry takes at least a NUL, a count and a type byte: the header's size alone never
+    // decides an allocation.
+    let room = (bytes.len() - r.pos) / 10;
+    let mut words = Vec::with_capacity((size as usize).min(room));
+    let mut counts = Vec::with_capacity((size as usize).min(room));
     for i in 0..size as usize {
         let start = r.pos;
         let len = bytes[start..].iter().position(|&b| b == 0);
@@ -147,7 +150,10 @@ pub fn read(bytes: &[u8]) -> Result<BinModel, ParseError> {
         ));
     }
     let matrix_offset = r.pos;
-    r.take(rows as usize * cols as usize * 4, "the input matrix")?;
+    let matrix_bytes = (rows as usize).checked_mul(cols as usize).and_then(|n| n.checked_mul(4));
+    let matrix_bytes = matrix_bytes
+        .ok_or_else(|| ParseError::new(0, format!("an input matrix of {rows}×{cols} is beyond any file")))?;
+    r.take(matrix_bytes, "the input matrix")?;
     let matrix_rows = rows as usize;
     Ok(BinModel {
         new_format,
@@ -232,5 +238,39 @@ mod tests {
         assert!(looks_like_bin(&bin));
         assert!(read(&bin).unwrap_err().message.contains("dictionary size"));
         assert!(!looks_like_bin(b"1762 10\nthe 0.1"));
+    }
+
+    /// The old-format header of a model with `dim`, `bucket`, and a dictionary of `size` words.
+    fn header(dim: i32, bucket: i32, size: i32) -> Vec<u8> {
+        let mut bin = Vec::new();
+        for v in [dim, 5, 5, 5, 5, 1, 2, 2, bucket, 3, 6, 100] {
+            bin.extend(i32::to_le_bytes(v));
+        }
+        bin.extend(1e-4f64.to_le_bytes());
+        for v in [size, size, 0] {
+            bin.extend(i32::to_le_bytes(v));
+        }
+        bin.extend(0i64.to_le_bytes());
+        bin
+    }
+
+    /// Header counts never decide an allocation or overflow: a 2³¹-word dictionary in a few bytes,
+    /// and a matrix whose byte size overflows, are errors.
+    #[test]
+    fn huge_header_counts_are_errors() {
+        let err = read(&header(300, 2_000_000, i32::MAX)).unwrap_err();
+        assert!(err.message.contains("word 0 is not terminated"), "{}", err.message);
+        let mut bin = header(i32::MAX, i32::MAX, 1);
+        bin.extend(b"a\0");
+        bin.extend(1i64.to_le_bytes());
+        bin.push(0);
+        bin.extend((i64::from(i32::MAX) + 1).to_le_bytes());
+        bin.extend(i64::from(i32::MAX).to_le_bytes());
+        let err = read(&bin).unwrap_err();
+        assert!(
+            err.message.contains("inside the input matrix") || err.message.contains("beyond any file"),
+            "{}",
+            err.message
+        );
     }
 }

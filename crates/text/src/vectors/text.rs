@@ -45,7 +45,7 @@ pub fn header(src: &[u8]) -> Option<(usize, usize, usize)> {
 pub fn is_binary_after_header(src: &[u8], dim: usize, body: usize) -> bool {
     let rest = &src[body..];
     let Some(space) = rest.iter().take(1024).position(|&b| b == b' ') else { return false };
-    let probe = &rest[space + 1..][..(dim * 4).min(64).min(rest.len() - space - 1)];
+    let probe = &rest[space + 1..][..dim.saturating_mul(4).min(64).min(rest.len() - space - 1)];
     !probe.iter().all(|&b| b.is_ascii_graphic() || b == b' ' || b == b'\n' || b == b'\r' || b == b'\t')
 }
 
@@ -139,6 +139,9 @@ pub fn build_word2vec_binary<W: Write + Seek>(
     builder: &mut Builder<W>,
 ) -> Result<usize, BuildError> {
     let (n, dim, mut pos) = header(src).ok_or_else(|| ParseError::new(1, "expected a `count dim` header"))?;
+    let width = dim.checked_mul(4).filter(|&w| w <= src.len());
+    let width =
+        width.ok_or_else(|| ParseError::new(1, format!("vectors of {dim} values do not fit in the file")))?;
     let mut values = vec![0f32; dim];
     for i in 0..n {
         while pos < src.len() && src[pos].is_ascii_whitespace() {
@@ -149,7 +152,7 @@ pub fn build_word2vec_binary<W: Write + Seek>(
             len.ok_or_else(|| ParseError::new(0, format!("word {i} of {n}: the file ends inside it")))?;
         let word = &src[pos..pos + len];
         pos += len + 1;
-        let raw = src.get(pos..pos + 4 * dim);
+        let raw = src.get(pos..pos + width);
         let raw = raw
             .ok_or_else(|| ParseError::new(0, format!("word {i} of {n}: the file ends inside its vector")))?;
         for (v, b) in values.iter_mut().zip(raw.chunks_exact(4)) {
@@ -157,7 +160,7 @@ pub fn build_word2vec_binary<W: Write + Seek>(
         }
         builder.push_word(word);
         builder.push_values(&values)?;
-        pos += 4 * dim;
+        pos += width;
     }
     Ok(dim)
 }
@@ -191,6 +194,16 @@ mod tests {
         assert_eq!((e.line, e.message.as_str()), (3, "'x' is not a number"));
         let Err(BuildError::Parse(e)) = build(b"a 1 2\nb 1\n") else { panic!("expected a parse error") };
         assert_eq!(e.line, 2);
+    }
+
+    #[test]
+    fn a_word2vec_header_with_a_huge_dim_is_an_error() {
+        let mut b = Builder::new(std::io::Cursor::new(Vec::new())).unwrap();
+        let Err(BuildError::Parse(e)) = build_word2vec_binary(b"1 4611686018427387904\nab \x00", &mut b)
+        else {
+            panic!("expected a parse error")
+        };
+        assert!(e.message.contains("do not fit in the file"), "{}", e.message);
     }
 
     #[test]

@@ -1,0 +1,15 @@
+//! Fuzzes the configuration readers: a training `config.toml`, a checkpoint folder's model
+//! `config.toml` and a WavLM `config.json`.
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    let toml = ohgesture_fuzz::scratch("config.toml", data);
+    let _ = train::TrainConfig::read(&toml);
+    let _ = model::ModelConfig::read(&toml);
+    let json = ohgesture_fuzz::scratch("config.json", data);
+    if let Ok(c) = audio::wavlm::WavLmConfig::from_json_file(&json) {
+        let _ = (c.hop_samples(), c.receptive_field(), c.n_frames(16_000));
+    }
+});
