@@ -26,6 +26,7 @@ declare -A seeds=(
     [safetensors_read]=""
     [word_vectors]="vectors/gensim_lee_fasttext.bin vectors/gensim_test_glove.txt"
     [config_read]="golden/wavlm_small_hf_config.json"
+    [serve_http]=""
 )
 # Seeds written here (the real checkpoints and archives are megabytes; see seeds.py).
 python3 seeds.py corpus

@@ -73,3 +73,56 @@ write("npz_read", "deflated.npz", npz(zipfile.ZIP_DEFLATED))
 write("npy_read", "f4.npy", npy((2, 3), list(range(6))))
 write("npy_read", "i8.npy", npy((3,), [1, 2, 3], "<i8", "q"))
 write("npy_read", "b1.npy", npy((2,), [1, 0], "|b1", "B"))
+
+
+def wav16(seconds):
+    import math
+    n = int(16000 * seconds)
+    pcm = b"".join(struct.pack("<h", int(8000 * math.sin(i * 0.055) * abs(math.sin(i * 0.0006)))) for i in range(n))
+    fmt = struct.pack("<HHIIHH", 1, 1, 16000, 32000, 2, 16)
+    return b"RIFF" + struct.pack("<I", 36 + len(pcm)) + b"WAVEfmt " + struct.pack("<I", 16) + fmt + b"data" + \
+        struct.pack("<I", len(pcm)) + pcm
+
+
+def http(method, path, headers, body=b""):
+    head = f"{method} {path} HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n"
+    head += "".join(f"{k}: {v}\r\n" for k, v in headers)
+    if body or method == "POST":
+        head += f"Content-Length: {len(body)}\r\n"
+    return head.encode() + b"\r\n" + body
+
+
+def multipart(fields):
+    b = "ohgesturefuzzboundary"
+    body = b""
+    for name, value, filename in fields:
+        disposition = f'form-data; name="{name}"' + (f'; filename="{filename}"' if filename else "")
+        body += f"--{b}\r\nContent-Disposition: {disposition}\r\n\r\n".encode() + value + b"\r\n"
+    return [("Content-Type", f"multipart/form-data; boundary={b}")], body + f"--{b}--\r\n".encode()
+
+
+headers, body = multipart([("audio", wav16(0.5), "speech.wav"), ("emotion", b"happy", None), ("steps", b"2", None),
+                           ("format", b"json", None), ("seed", b"3", None)])
+write("serve_http", "generate.http", http("POST", "/v1/generate", headers, body))
+headers, body = multipart([("audio", b"not a wav", "x.wav"), ("sampler", b"ddpm", None)])
+write("serve_http", "bad_wav.http", http("POST", "/v1/generate", headers, body))
+write("serve_http", "health.http", http("GET", "/v1/health", []))
+write("serve_http", "page.http", http("GET", "/", []))
+write("serve_http", "json.http", http("POST", "/v1/generate", [("Content-Type", "application/json")], b'{"audio": 1}'))
+
+
+def ws_frame(opcode, payload):
+    mask = b"\x11\x22\x33\x44"
+    n = len(payload)
+    size = bytes([0x80 | n]) if n < 126 else bytes([0x80 | 126]) + struct.pack(">H", n)
+    return bytes([0x80 | opcode]) + size + mask + bytes(b ^ mask[i % 4] for i, b in enumerate(payload))
+
+
+upgrade = [("Upgrade", "websocket"), ("Connection", "Upgrade"), ("Sec-WebSocket-Version", "13"),
+           ("Sec-WebSocket-Key", "dGhlIHNhbXBsZSBub25jZQ==")]
+start = json.dumps({"format": "i16le", "sample_rate": 16000, "emotion": "happy", "steps": 2}).encode()
+speech = wav16(0.5)[44:]
+handshake = "GET /v1/stream HTTP/1.1\r\nHost: localhost\r\n" + "".join(f"{k}: {v}\r\n" for k, v in upgrade) + "\r\n"
+write("serve_http", "stream.http", handshake.encode() + ws_frame(1, start) + ws_frame(2, speech[:16000]) +
+      ws_frame(2, speech[16000:]) + ws_frame(1, b'{"end": true}') + ws_frame(8, b""))
+write("serve_http", "stream_bad_start.http", handshake.encode() + ws_frame(1, b'{"format": "f64"}'))

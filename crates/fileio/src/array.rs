@@ -141,10 +141,10 @@ fn claimed_elements(bytes: &[u8]) -> std::result::Result<Option<u64>, String> {
         }
         _ => None,
     };
-    let Some(text) =
-        header.and_then(|(start, len): (usize, usize)| bytes.get(start..start.checked_add(len)?))
-    else {
-        return Ok(None);
+    let Some((start, len)): Option<(usize, usize)> = header else { return Ok(None) };
+    // npyz allocates the declared header length before reading it.
+    let Some(text) = start.checked_add(len).and_then(|end| bytes.get(start..end)) else {
+        return Err(format!("the header claims {len} bytes but the file has {}", bytes.len()));
     };
     let text = String::from_utf8_lossy(text);
     let Some(after) = text.split_once("'shape'").map(|(_, rest)| rest) else { return Ok(None) };
@@ -236,13 +236,18 @@ where
 pub struct Npz {
     path: PathBuf,
     archive: npyz::npz::NpzArchive<BufReader<File>>,
+    /// The archive's size: no member's buffer starts larger, whatever its header declares.
+    file_bytes: u64,
 }
 
 impl Npz {
     pub fn open(path: &Path) -> Result<Self> {
-        let archive = npyz::npz::NpzArchive::new(open(path)?)
+        let file = open(path)?;
+        let io = |source| Error::Io { path: path.to_path_buf(), source };
+        let file_bytes = file.get_ref().metadata().map_err(io)?.len();
+        let archive = npyz::npz::NpzArchive::new(file)
             .map_err(|e| Error::Format { path: path.to_path_buf(), message: e.to_string() })?;
-        Ok(Self { path: path.to_path_buf(), archive })
+        Ok(Self { path: path.to_path_buf(), archive, file_bytes })
     }
 
     /// Names of the arrays in the archive.
@@ -271,7 +276,7 @@ impl Npz {
         // Deflate expands at most 1032-fold, so the compressed size bounds what a member can hold
         // whatever its header declares.
         let limit = entry.size().min(entry.compressed_size().saturating_mul(1032));
-        let mut bytes = Vec::with_capacity(limit.min(1 << 30) as usize);
+        let mut bytes = Vec::with_capacity(limit.min(self.file_bytes) as usize);
         entry.by_ref().take(limit).read_to_end(&mut bytes).map_err(|e| fmt(format!("{member}: {e}")))?;
         drop(entry);
         let decoded = decode(&bytes, &self.path, &member)?;
@@ -368,6 +373,13 @@ mod tests {
             let err = read_npy::<f32>(&path).unwrap_err().to_string();
             assert!(err.contains("huge.npy") && err.contains(expected), "{err}");
         }
+        // Found by `fuzz/npy_read`: a version-2 header length of 1.4 GB, which npyz allocates first.
+        let mut v2 = b"\x93NUMPY\x02\x00".to_vec();
+        v2.extend(1_417_347_190u32.to_le_bytes());
+        v2.extend(b"{'descr': '<f4'");
+        std::fs::write(&path, v2).unwrap();
+        let err = read_npy::<f32>(&path).unwrap_err().to_string();
+        assert!(err.contains("the header claims 1417347190 bytes"), "{err}");
     }
 
     #[test]

@@ -101,7 +101,8 @@ impl Parser {
         let n = self.count("the number of intervals")?;
         match class.as_str() {
             "IntervalTier" => {
-                let mut intervals = Vec::with_capacity(n);
+                // Each interval is three tokens: the count alone never decides the allocation.
+                let mut intervals = Vec::with_capacity(n.min(self.tokens.len().saturating_sub(self.pos) / 3));
                 for _ in 0..n {
                     let start = self.number("an interval's xmin")?;
                     let line = self.line();
@@ -258,6 +259,14 @@ mod tests {
         assert_eq!(labels, ["say", "\"hi\"", "two", "words"]);
         assert_eq!((words[2].start_s, words[3].end_s), (1.5, 2.0));
         assert_eq!(words[0].line, 16);
+    }
+
+    /// Found by `fuzz/transcript_parse`: a tier declaring 10⁹ intervals reserved 48 GB before reading one.
+    #[test]
+    fn a_huge_interval_count_is_an_error_not_an_allocation() {
+        let grid = SHORT.replacen("\n3\n0.5\n1\n", "\n1000000000\n0.5\n1\n", 1);
+        let err = parse(&grid).unwrap_err();
+        assert!(err.message.contains("an interval's xmin"), "{}", err.message);
     }
 
     #[test]
