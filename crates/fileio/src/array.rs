@@ -128,6 +128,9 @@ fn decode(bytes: &[u8], path: &Path, member: &str) -> Result<(Vec<usize>, Raw, S
     Ok((shape, raw, descr))
 }
 
+/// The deepest nesting of brackets an `.npy` header may have (a structured dtype's fields with shapes).
+const MAX_HEADER_DEPTH: usize = 4;
+
 /// The element count an `.npy` header's `shape` claims, or `None` where the header is not one this can
 /// read (npyz then says what is wrong). npyz multiplies the shape unchecked, which overflows on a
 /// hostile header; this refuses such a shape first.
@@ -146,6 +149,22 @@ fn claimed_elements(bytes: &[u8]) -> std::result::Result<Option<u64>, String> {
     let Some(text) = start.checked_add(len).and_then(|end| bytes.get(start..end)) else {
         return Err(format!("the header claims {len} bytes but the file has {}", bytes.len()));
     };
+    // npyz's parser of the header (a Python literal) backtracks exponentially in nested brackets: a
+    // 175-byte header took over 10 s. numpy writes a flat dict; a structured dtype nests four deep.
+    let depth = text.iter().try_fold((0usize, 0usize), |(now, most), &b| match b {
+        b'(' | b'[' | b'{' => Some((now + 1, most.max(now + 1))),
+        b')' | b']' | b'}' => Some((now.checked_sub(1)?, most)),
+        _ => Some((now, most)),
+    });
+    match depth {
+        Some((_, most)) if most > MAX_HEADER_DEPTH => {
+            return Err(format!(
+                "the header nests brackets {most} deep; numpy's nest at most {MAX_HEADER_DEPTH}"
+            ));
+        }
+        None => return Err("the header closes a bracket it never opened".into()),
+        Some(_) => {}
+    }
     let text = String::from_utf8_lossy(text);
     let Some(after) = text.split_once("'shape'").map(|(_, rest)| rest) else { return Ok(None) };
     let Some(dims) = after.split_once('(').and_then(|(_, rest)| rest.split_once(')')).map(|(d, _)| d) else {
@@ -380,6 +399,15 @@ mod tests {
         std::fs::write(&path, v2).unwrap();
         let err = read_npy::<f32>(&path).unwrap_err().to_string();
         assert!(err.contains("the header claims 1417347190 bytes"), "{err}");
+        // Found by `fuzz/npy_read`: nested brackets that npyz's header parser takes seconds over.
+        let header = format!(
+            "{{'descr': '<f4', 'fortran_order': False, 'shape': {}(3,){}, }}",
+            "[".repeat(16),
+            "]".repeat(16)
+        );
+        std::fs::write(&path, npy_with_header(&header, &[0; 16])).unwrap();
+        let err = read_npy::<f32>(&path).unwrap_err().to_string();
+        assert!(err.contains("nests brackets 18 deep"), "{err}");
     }
 
     #[test]

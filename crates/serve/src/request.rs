@@ -133,6 +133,12 @@ fn number<T: std::str::FromStr>(name: &str, text: &str) -> Result<T, ApiError> {
     text.parse().map_err(|_| bad(name, &format!("'{text}' is not a valid value")))
 }
 
+/// The status of a form that could not be read. multer reports a body stream that failed (a client
+/// that sent less than its Content-Length and closed) as a server error; it is the request's fault.
 fn multipart_error(err: MultipartError) -> ApiError {
-    ApiError::new(err.status(), format!("reading the form: {}", err.body_text()))
+    let status = match err.status() {
+        s if s.is_server_error() => axum::http::StatusCode::BAD_REQUEST,
+        s => s,
+    };
+    ApiError::new(status, format!("reading the form: {}", err.body_text()))
 }

@@ -197,3 +197,24 @@ async fn a_stalled_upload_gets_408_and_holds_no_place_in_the_queue() {
     assert!(answer.starts_with("HTTP/1.1 408"), "{answer}");
     assert!(answer.contains(r#"{"error":"the request body did not arrive within 0.8 s"}"#), "{answer}");
 }
+
+/// Found by `fuzz/serve_http`: a body shorter than its Content-Length, then the client's side closed,
+/// was answered 500 (multer calls a failed body stream a server error); it is a bad request.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_body_cut_short_is_a_bad_request() {
+    let Some(server) = Server::start(1, Limits::default()).await else { return };
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let mut socket = tokio::net::TcpStream::connect(server.addr).await.unwrap();
+    let head = format!(
+        "POST /v1/generate HTTP/1.1\r\nHost: {}\r\nContent-Type: multipart/form-data; boundary=x\r\n\
+         Content-Length: 210\r\nConnection: close\r\n\r\n--x\r\nContent-Disposition: form-data; name=\"audio\"\r\n\r\nRIFF",
+        server.addr
+    );
+    socket.write_all(head.as_bytes()).await.unwrap();
+    socket.shutdown().await.unwrap();
+    let mut answer = String::new();
+    let read = socket.read_to_string(&mut answer);
+    tokio::time::timeout(std::time::Duration::from_secs(10), read).await.expect("an answer").unwrap();
+    assert!(answer.starts_with("HTTP/1.1 400"), "{answer}");
+    assert!(answer.contains("reading the form"), "{answer}");
+}
