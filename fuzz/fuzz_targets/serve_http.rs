@@ -33,7 +33,8 @@ fuzz_target!(|data: &[u8]| {
         return; // hyper closed a connection that was not HTTP
     }
     let line = answer.split(|&b| b == b'\r').next().unwrap_or_default();
-    let status = std::str::from_utf8(line).ok().and_then(|l| l.strip_prefix("HTTP/1.1 "));
+    // hyper answers an HTTP/1.0 request in HTTP/1.0.
+    let status = std::str::from_utf8(line).ok().and_then(|l| l.strip_prefix("HTTP/1.1 ").or(l.strip_prefix("HTTP/1.0 ")));
     let code: u16 = status.and_then(|s| s.get(..3)).and_then(|c| c.parse().ok()).expect("a status line");
     assert!(ALLOWED.contains(&code), "answered {}", String::from_utf8_lossy(line));
 });
