@@ -174,25 +174,37 @@ async fn oversized(addr: SocketAddr, bytes: usize) -> (u16, String) {
     (status, answer)
 }
 
+/// Opens a raw upload that announces `content_length` bytes but sends only the start of an audio part.
+async fn partial_upload(addr: SocketAddr, content_length: usize) -> tokio::net::TcpStream {
+    use tokio::io::AsyncWriteExt;
+    let mut socket = tokio::net::TcpStream::connect(addr).await.unwrap();
+    let head = format!(
+        "POST /v1/generate HTTP/1.1\r\nHost: {addr}\r\nContent-Type: multipart/form-data; boundary=x\r\n\
+         Content-Length: {content_length}\r\nConnection: close\r\n\r\n--x\r\nContent-Disposition: form-data; name=\"audio\"\r\n\r\nRIFF"
+    );
+    socket.write_all(head.as_bytes()).await.unwrap();
+    socket
+}
+
+/// Everything the server sends on `socket` until it closes (within 10 s).
+async fn answer_of(socket: &mut tokio::net::TcpStream) -> String {
+    use tokio::io::AsyncReadExt;
+    let mut answer = String::new();
+    let read = socket.read_to_string(&mut answer);
+    tokio::time::timeout(std::time::Duration::from_secs(10), read).await.expect("an answer").unwrap();
+    answer
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_stalled_upload_gets_408_and_holds_no_place_in_the_queue() {
     let limits = Limits { body_timeout: std::time::Duration::from_millis(800), ..Limits::default() };
     let Some(server) = Server::start(1, limits).await else { return };
-    use tokio::io::{AsyncReadExt, AsyncWriteExt};
-    let mut socket = tokio::net::TcpStream::connect(server.addr).await.unwrap();
-    let head = format!(
-        "POST /v1/generate HTTP/1.1\r\nHost: {}\r\nContent-Type: multipart/form-data; boundary=x\r\n\
-         Content-Length: 5000\r\nConnection: close\r\n\r\n--x\r\nContent-Disposition: form-data; name=\"audio\"\r\n\r\nRIFF",
-        server.addr
-    );
-    socket.write_all(head.as_bytes()).await.unwrap();
+    let mut socket = partial_upload(server.addr, 5000).await;
     let started = std::time::Instant::now();
     // The only place in the queue is free for others while the upload stalls.
     let answer = server.generate(form(1.0, &[("steps", "2")])).await;
     assert_eq!(answer.status(), StatusCode::OK);
-    let mut answer = String::new();
-    let read = socket.read_to_string(&mut answer);
-    tokio::time::timeout(std::time::Duration::from_secs(10), read).await.expect("an answer").unwrap();
+    let answer = answer_of(&mut socket).await;
     assert!(started.elapsed() >= std::time::Duration::from_millis(700), "not before the limit");
     assert!(answer.starts_with("HTTP/1.1 408"), "{answer}");
     assert!(answer.contains(r#"{"error":"the request body did not arrive within 0.8 s"}"#), "{answer}");
@@ -202,19 +214,11 @@ async fn a_stalled_upload_gets_408_and_holds_no_place_in_the_queue() {
 /// was answered 500 (multer calls a failed body stream a server error); it is a bad request.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_body_cut_short_is_a_bad_request() {
+    use tokio::io::AsyncWriteExt;
     let Some(server) = Server::start(1, Limits::default()).await else { return };
-    use tokio::io::{AsyncReadExt, AsyncWriteExt};
-    let mut socket = tokio::net::TcpStream::connect(server.addr).await.unwrap();
-    let head = format!(
-        "POST /v1/generate HTTP/1.1\r\nHost: {}\r\nContent-Type: multipart/form-data; boundary=x\r\n\
-         Content-Length: 210\r\nConnection: close\r\n\r\n--x\r\nContent-Disposition: form-data; name=\"audio\"\r\n\r\nRIFF",
-        server.addr
-    );
-    socket.write_all(head.as_bytes()).await.unwrap();
+    let mut socket = partial_upload(server.addr, 210).await;
     socket.shutdown().await.unwrap();
-    let mut answer = String::new();
-    let read = socket.read_to_string(&mut answer);
-    tokio::time::timeout(std::time::Duration::from_secs(10), read).await.expect("an answer").unwrap();
+    let answer = answer_of(&mut socket).await;
     assert!(answer.starts_with("HTTP/1.1 400"), "{answer}");
     assert!(answer.contains("reading the form"), "{answer}");
 }
