@@ -34,11 +34,11 @@ fn s(p: &Path) -> &str {
 }
 
 /// The seeded schedule of kill times.
-struct Schedule(train::SplitMix);
+struct Schedule(train::SplitMix64);
 
 impl Schedule {
     fn new(seed: u64) -> Self {
-        Self(train::SplitMix::new(seed, 0, 0))
+        Self(train::random_stream(seed, 0, 0))
     }
 
     fn millis(&mut self, lo: u64, hi: u64) -> Duration {

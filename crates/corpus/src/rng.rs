@@ -1,32 +1,27 @@
-//! A small deterministic random number generator (SplitMix64), so the corpus depends on no RNG crate and
-//! is identical on every platform and release.
+//! The corpus's random numbers: SplitMix64 streams (so the corpus is identical on every platform and
+//! release) and the distributions synthesis draws from.
 
-/// SplitMix64 (Steele, Lea & Flood 2014): 64-bit state, full period, good enough for synthesis noise and
-/// choices. Not for cryptography.
+use splitmix::SplitMix64;
+
+/// One stream of a seed, good enough for synthesis noise and choices.
 #[derive(Debug, Clone)]
-pub struct Rng {
-    state: u64,
-}
+pub struct Rng(SplitMix64);
 
 impl Rng {
     /// A generator for `seed`; `stream` separates independent uses of one seed (e.g. a take index).
     pub fn new(seed: u64, stream: u64) -> Self {
-        let mut rng = Rng { state: seed ^ stream.wrapping_mul(0xD1B5_4A32_D192_ED03) };
+        let mut rng = SplitMix64::new(seed ^ stream.wrapping_mul(splitmix::STREAM));
         rng.next_u64();
-        rng
+        Rng(rng)
     }
 
     pub fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
 
     /// Uniform in [0, 1), 53 bits.
     pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+        self.0.unit_f64()
     }
 
     /// Uniform in [lo, hi).

@@ -11,8 +11,9 @@
 //! train/eval mode), and the loss is the mean squared error (GENEA: L1 plus L1 of first differences).
 //! Windows need at least 12 frames (the encoder's strided convolution).
 
-use crate::nn::{mse, Adam, Conv, Layer, Net, Rng};
+use crate::nn::{mse, shuffle, Adam, Conv, Layer, Net};
 use crate::{Error, Result};
+use splitmix::SplitMix64;
 
 /// LeakyReLU slope of every activation (GENEA's `LeakyReLU(0.2)`).
 pub const SLOPE: f32 = 0.2;
@@ -139,11 +140,11 @@ impl Autoencoder {
             ));
         }
         let mut adam = Adam::new(self.net.params.len(), opts.lr, opts.beta1, 0.999);
-        let mut rng = Rng::new(opts.seed);
+        let mut rng = SplitMix64::new(opts.seed);
         let mut order: Vec<usize> = (0..windows.len()).collect();
         let mut losses = Vec::with_capacity(opts.epochs);
         for epoch in 0..opts.epochs {
-            rng.shuffle(&mut order);
+            shuffle(&mut rng, &mut order);
             let mut total = 0.0;
             for batch in order.chunks(opts.batch) {
                 let inputs: Vec<&[f32]> = batch.iter().map(|&i| windows[i].as_slice()).collect();
@@ -200,10 +201,10 @@ mod tests {
 
     #[test]
     fn training_lowers_the_loss_deterministically() {
-        let mut rng = Rng::new(3);
+        let mut rng = SplitMix64::new(3);
         let windows: Vec<Vec<f32>> = (0..24)
             .map(|_| {
-                let (a, p) = (rng.symmetric(1.0), rng.symmetric(3.0));
+                let (a, p) = (rng.symmetric_f32(1.0), rng.symmetric_f32(3.0));
                 (0..2).flat_map(|c| (0..16).map(move |t| a * (0.4 * t as f32 + p + c as f32).sin())).collect()
             })
             .collect();

@@ -159,17 +159,17 @@ fn column_stats(rows: &[f64], dims: usize) -> (Vec<f64>, Vec<f64>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nn::Rng;
+    use splitmix::SplitMix64;
 
     /// Three labels as noisy clusters in 2-d, one of them elongated.
     fn clusters(per: usize) -> (Vec<f64>, Vec<usize>) {
-        let mut rng = Rng::new(5);
+        let mut rng = SplitMix64::new(5);
         let centres = [(0.0, 0.0), (3.0, 0.0), (0.0, 3.0)];
         let mut z = Vec::new();
         let mut t = Vec::new();
         for (c, (x, y)) in centres.iter().enumerate() {
             for _ in 0..per {
-                z.extend([x + f64::from(rng.symmetric(1.0)), y + f64::from(rng.symmetric(1.0))]);
+                z.extend([x + f64::from(rng.symmetric_f32(1.0)), y + f64::from(rng.symmetric_f32(1.0))]);
                 t.push(c);
             }
         }

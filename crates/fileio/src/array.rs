@@ -100,7 +100,7 @@ impl Element for bool {
 fn decode(bytes: &[u8], path: &Path, member: &str) -> Result<(Vec<usize>, Raw, String)> {
     let fmt =
         |message: String| Error::Format { path: path.to_path_buf(), message: format!("{member}{message}") };
-    let claimed = claimed_elements(bytes).map_err(|m| fmt(format!(": {m}")))?;
+    let claimed = check_header(bytes).map_err(|m| fmt(format!(": {m}")))?;
     let npy = npyz::NpyFile::new(bytes).map_err(|e| fmt(format!(": {e}")))?;
     let width = npy.dtype().num_bytes().unwrap_or(usize::MAX) as u64;
     if claimed.is_some_and(|n| n.saturating_mul(width) > bytes.len() as u64) {
@@ -131,10 +131,10 @@ fn decode(bytes: &[u8], path: &Path, member: &str) -> Result<(Vec<usize>, Raw, S
 /// The deepest nesting of brackets an `.npy` header may have (a structured dtype's fields with shapes).
 const MAX_HEADER_DEPTH: usize = 4;
 
-/// The element count an `.npy` header's `shape` claims, or `None` where the header is not one this can
-/// read (npyz then says what is wrong). npyz multiplies the shape unchecked, which overflows on a
-/// hostile header; this refuses such a shape first.
-fn claimed_elements(bytes: &[u8]) -> std::result::Result<Option<u64>, String> {
+/// Checks what npyz would trust in an `.npy` header (its declared length, its nesting, its shape's
+/// product, which npyz multiplies unchecked) and returns the element count the shape claims; `None`
+/// where the header is not one this can read (npyz then says what is wrong).
+fn check_header(bytes: &[u8]) -> std::result::Result<Option<u64>, String> {
     let header = match (bytes.get(..6), bytes.get(6)) {
         (Some(b"\x93NUMPY"), Some(1)) => {
             bytes.get(8..10).map(|n| (10, u16::from_le_bytes([n[0], n[1]]) as usize))

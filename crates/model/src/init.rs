@@ -4,37 +4,20 @@
 use crate::checkpoint::keys;
 use crate::weights::Linear;
 use crate::{ModelConfig, Tensor, TensorMap, Weights};
+use splitmix::SplitMix64;
 
-/// SplitMix64: a tiny seeded generator, one stream per tensor (so that the values of one tensor do not
+/// The stream of tensor `name` under `seed` (one per tensor, so that the values of one tensor do not
 /// depend on the shapes of the others).
-struct SplitMix(u64);
+fn tensor_stream(seed: u64, name: &str) -> SplitMix64 {
+    // FNV-1a of the name, mixed with the seed.
+    let hash =
+        name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3));
+    SplitMix64::new(hash ^ seed.wrapping_mul(splitmix::GAMMA))
+}
 
-impl SplitMix {
-    /// The stream of tensor `name` under `seed`.
-    fn for_tensor(seed: u64, name: &str) -> Self {
-        // FNV-1a of the name, mixed with the seed.
-        let hash =
-            name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3));
-        Self(hash ^ seed.wrapping_mul(0x9E37_79B9_7F4A_7C15))
-    }
-
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// `n` values uniform in [−bound, bound).
-    fn uniform(&mut self, n: usize, bound: f32) -> Vec<f32> {
-        (0..n)
-            .map(|_| {
-                let u = (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32;
-                (2.0 * u - 1.0) * bound
-            })
-            .collect()
-    }
+/// `n` values uniform in [−bound, bound).
+fn uniform(rng: &mut SplitMix64, n: usize, bound: f32) -> Vec<f32> {
+    (0..n).map(|_| rng.symmetric_f32(bound)).collect()
 }
 
 /// The sinusoidal timestep table of PEERS.md §A.3 (`PositionalEncoding.pe`), `[rows, width]`, in f32 as
@@ -73,20 +56,20 @@ fn linear_to_torch(l: &Linear) -> (Tensor, Tensor) {
 fn initial(seed: u64, name: &str, shape: &[usize], fan_in: usize, config: &ModelConfig) -> Vec<f32> {
     let n = &config.network;
     let count = shape.iter().product();
-    let mut rng = SplitMix::for_tensor(seed, name);
+    let mut rng = tensor_stream(seed, name);
     if name.ends_with("sequence_pos_encoder.pe") {
         timestep_table(shape[0], shape[2])
     } else if name == "rel_pos.inv_freq" {
         rotary_inv_freq(n.latent / n.local_heads)
     } else if name.ends_with("in_proj_weight") {
         // MultiheadAttention._reset_parameters: Xavier-uniform over [3d, d].
-        rng.uniform(count, (6.0 / (shape[0] + shape[1]) as f32).sqrt())
+        uniform(&mut rng, count, (6.0 / (shape[0] + shape[1]) as f32).sqrt())
     } else if name.ends_with("in_proj_bias") || name.ends_with("out_proj.bias") {
         vec![0.0; count]
     } else if name.contains(".norm") {
         vec![if name.ends_with(".weight") { 1.0 } else { 0.0 }; count]
     } else {
-        rng.uniform(count, 1.0 / (fan_in as f32).sqrt())
+        uniform(&mut rng, count, 1.0 / (fan_in as f32).sqrt())
     }
 }
 

@@ -22,7 +22,7 @@ fn main() {
     let requests = std::env::var("OHGESTURE_BENCH_REQUESTS").ok().and_then(|n| n.parse().ok()).unwrap_or(20);
     let runtime = tokio::runtime::Runtime::new().unwrap();
     runtime.block_on(async {
-        let addr = common::start(common::service(&ckpt, 4, Limits::default()).router()).await;
+        let addr = common::start_service(&ckpt, 4, Limits::default()).await;
         http(addr, requests).await;
         for _ in 0..3 {
             stream(addr).await;

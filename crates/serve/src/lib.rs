@@ -21,6 +21,6 @@ mod stream;
 pub mod view;
 
 pub use error::ApiError;
-pub use listen::{bind, serve_blocking, ListenError};
+pub use listen::{bind, serve, serve_blocking, ListenError, HEAD_TIMEOUT};
 pub use service::{Limits, Service};
 pub use view::ViewFiles;

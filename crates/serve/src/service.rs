@@ -49,6 +49,9 @@ pub struct Limits {
     pub stream_idle: Duration,
     /// Wall time per stream, from its opening: past it the stream ends with an error.
     pub stream_timeout: Duration,
+    /// Time a client has to send a request's head, from its connection opening or its previous response
+    /// (the connection is closed past it); enforced by [`crate::serve`], which the caller gives it to.
+    pub head_timeout: Duration,
 }
 
 impl Default for Limits {
@@ -61,6 +64,7 @@ impl Default for Limits {
             body_timeout: Duration::from_secs(30),
             stream_idle: Duration::from_secs(30),
             stream_timeout: Duration::from_secs(300),
+            head_timeout: crate::HEAD_TIMEOUT,
         }
     }
 }

@@ -18,7 +18,7 @@ impl Server {
     async fn start(capacity: usize, limits: Limits) -> Option<Self> {
         let dir = tempfile::tempdir().unwrap();
         let ckpt = common::checkpoint(dir.path())?;
-        let addr = common::start(common::service(&ckpt, capacity, limits).router()).await;
+        let addr = common::start_service(&ckpt, capacity, limits).await;
         Some(Self { addr, client: reqwest::Client::new(), _dir: dir })
     }
 
@@ -160,16 +160,14 @@ async fn bad_requests_get_the_right_status_and_a_message() {
 /// Announces a multipart body of `bytes` bytes and waits for the answer before sending it (`Expect:
 /// 100-continue`), as a careful client does: a server that refuses early answers without reading it.
 async fn oversized(addr: SocketAddr, bytes: usize) -> (u16, String) {
-    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    use tokio::io::AsyncWriteExt;
     let mut socket = tokio::net::TcpStream::connect(addr).await.unwrap();
     let head = format!(
         "POST /v1/generate HTTP/1.1\r\nHost: {addr}\r\nContent-Type: multipart/form-data; boundary=x\r\n\
          Content-Length: {bytes}\r\nExpect: 100-continue\r\nConnection: close\r\n\r\n"
     );
     socket.write_all(head.as_bytes()).await.unwrap();
-    let mut answer = String::new();
-    let read = socket.read_to_string(&mut answer);
-    tokio::time::timeout(std::time::Duration::from_secs(10), read).await.expect("an answer").unwrap();
+    let answer = answer_of(&mut socket).await;
     let status = answer.split(' ').nth(1).unwrap().parse().unwrap();
     (status, answer)
 }

@@ -1,8 +1,8 @@
 //! A bounded soak of the service on loopback: many concurrent clients, good and hostile (generations,
 //! streams, bad JSON, broken multipart, bad WAV bytes, bodies over the limit, uploads that stall,
-//! uploads that trickle, streams that go silent, streams that leave), each with a time limit of its
-//! own. Asserts that every request is answered (a success, or a 4xx/503 with a JSON error: never a
-//! hang), that resident memory after warm-up stays within [`RSS_GROWTH_MIB`], and that a fast request
+//! uploads that trickle, request heads that stall, streams that go silent, streams that leave), each
+//! with a time limit of its own. Asserts that every request is answered (a success, or a 4xx/503 with
+//! a JSON error; a stalled head, the connection closed: never a hang), that resident memory after warm-up stays within [`RSS_GROWTH_MIB`], and that a fast request
 //! goes through while slow clients stall. Prints requests, answers by status, p50/p99 latency and RSS.
 //!
 //! The default is small (CI); `OHGESTURE_SOAK_REQUESTS=N` runs N requests, `OHGESTURE_SOAK_SECONDS=S`
@@ -40,6 +40,7 @@ fn limits() -> Limits {
         body_timeout: Duration::from_secs(2),
         stream_idle: Duration::from_secs(2),
         stream_timeout: Duration::from_secs(20),
+        head_timeout: Duration::from_secs(2),
         ..Limits::default()
     }
 }
@@ -57,10 +58,11 @@ enum Kind {
     TrickledUpload,
     LeavingStream,
     SilentStream,
+    StalledHead,
     Health,
 }
 
-const KINDS: [Kind; 11] = [
+const KINDS: [Kind; 12] = [
     Kind::Generate,
     Kind::Stream,
     Kind::BadJson,
@@ -71,13 +73,14 @@ const KINDS: [Kind; 11] = [
     Kind::TrickledUpload,
     Kind::LeavingStream,
     Kind::SilentStream,
+    Kind::StalledHead,
     Kind::Health,
 ];
 
 impl Kind {
     /// Clients that take their time on purpose (stalls, trickles, silence).
     fn is_slow(self) -> bool {
-        matches!(self, Kind::StalledUpload | Kind::TrickledUpload | Kind::SilentStream)
+        matches!(self, Kind::StalledUpload | Kind::TrickledUpload | Kind::SilentStream | Kind::StalledHead)
     }
 
     /// The answers this kind of client may get.
@@ -93,6 +96,7 @@ impl Kind {
             Kind::StalledUpload => &["408", "503"],
             Kind::LeavingStream => &["stream left", "503"],
             Kind::SilentStream => &["stream idle error", "503"],
+            Kind::StalledHead => &["closed"],
             Kind::Health => &["200"],
         }
     }
@@ -108,7 +112,7 @@ struct Client {
 async fn the_service_answers_every_client_in_bounded_memory() {
     let dir = tempfile::tempdir().unwrap();
     let Some(ckpt) = common::checkpoint(dir.path()) else { return };
-    let addr = common::start(common::service(&ckpt, CAPACITY, limits()).router()).await;
+    let addr = common::start_service(&ckpt, CAPACITY, limits()).await;
     let http = reqwest::Client::builder().timeout(ANSWER_WITHIN).build().unwrap();
     let client = Arc::new(Client { addr, http, wav: common::wav(&common::speech_samples(1.5)) });
     let (requests, seconds) = soak_size();
@@ -202,6 +206,7 @@ async fn one(client: &Client, kind: Kind, seed: u64) -> String {
             let head = post_head(addr, FORM_TYPE, body.len(), "");
             raw(addr, &head, &body, Pace::Trickle(8, Duration::from_millis(60))).await
         }
+        Kind::StalledHead => stalled_head(addr).await,
         Kind::Health => {
             let url = format!("http://{addr}/v1/health");
             client.http.get(url).send().await.expect("health").status().as_u16().to_string()
@@ -284,6 +289,19 @@ async fn raw(addr: SocketAddr, head: &str, body: &[u8], pace: Pace) -> String {
         assert!(error["error"].is_string(), "{status}: {error}");
     }
     status.to_string()
+}
+
+/// Sends half a request head and nothing more: "closed" when the server closes the connection without
+/// an answer (its head timeout), else what it answered.
+async fn stalled_head(addr: SocketAddr) -> String {
+    let mut socket = tokio::net::TcpStream::connect(addr).await.unwrap();
+    socket.write_all(b"GET /v1/health HTTP/1.1\r\nHost: soak\r\nX-Half-A-Hea").await.unwrap();
+    let mut answer = vec![];
+    let _ = socket.read_to_end(&mut answer).await;
+    match answer.is_empty() {
+        true => "closed".into(),
+        false => String::from_utf8_lossy(&answer).into_owned(),
+    }
 }
 
 async fn trickle(

@@ -38,7 +38,7 @@ async fn next_json(socket: &mut Socket) -> Value {
 async fn windows_arrive_in_order_and_equal_the_offline_motion() {
     let dir = tempfile::tempdir().unwrap();
     let Some(ckpt) = common::checkpoint(dir.path()) else { return };
-    let addr = common::start(common::service(&ckpt, 2, Limits::default()).router()).await;
+    let addr = common::start_service(&ckpt, 2, Limits::default()).await;
     let speech = common::speech_samples(9.0);
     let mut socket = connect(
         addr,
@@ -111,7 +111,7 @@ async fn windows_arrive_in_order_and_equal_the_offline_motion() {
 async fn a_client_that_leaves_mid_stream_frees_its_place() {
     let dir = tempfile::tempdir().unwrap();
     let Some(ckpt) = common::checkpoint(dir.path()) else { return };
-    let addr = common::start(common::service(&ckpt, 1, Limits::default()).router()).await;
+    let addr = common::start_service(&ckpt, 1, Limits::default()).await;
     let mut socket = connect(addr, json!({ "format": "f32le", "sample_rate": 16000, "steps": 4 })).await;
     assert_eq!(next_json(&mut socket).await["type"], "ready");
     let speech: Vec<u8> = common::speech_samples(5.0).iter().flat_map(|s| s.to_le_bytes()).collect();
@@ -144,7 +144,7 @@ async fn a_client_that_leaves_mid_stream_frees_its_place() {
 async fn bad_openings_are_errors() {
     let dir = tempfile::tempdir().unwrap();
     let Some(ckpt) = common::checkpoint(dir.path()) else { return };
-    let addr = common::start(common::service(&ckpt, 2, Limits::default()).router()).await;
+    let addr = common::start_service(&ckpt, 2, Limits::default()).await;
     for (opening, needle) in [
         (json!({ "format": "f32le", "sample_rate": 44100 }), "44100"),
         (json!({ "format": "mp3", "sample_rate": 16000 }), "opening message"),
@@ -166,7 +166,7 @@ async fn bad_openings_are_errors() {
 async fn one_long_chunk_still_comes_back_window_by_window() {
     let dir = tempfile::tempdir().unwrap();
     let Some(ckpt) = common::checkpoint(dir.path()) else { return };
-    let addr = common::start(common::service(&ckpt, 2, Limits::default()).router()).await;
+    let addr = common::start_service(&ckpt, 2, Limits::default()).await;
     let mut socket = connect(addr, json!({ "format": "f32le", "sample_rate": 16000, "steps": 2 })).await;
     assert_eq!(next_json(&mut socket).await["type"], "ready");
     let speech: Vec<u8> = common::speech_samples(9.0).iter().flat_map(|s| s.to_le_bytes()).collect();
@@ -192,7 +192,7 @@ async fn silent_clients_and_overlong_streams_end_with_an_error_frame() {
     let idle = std::time::Duration::from_millis(600);
     let limits =
         Limits { stream_idle: idle, stream_timeout: std::time::Duration::from_secs(3), ..Limits::default() };
-    let addr = common::start(common::service(&ckpt, 2, limits).router()).await;
+    let addr = common::start_service(&ckpt, 2, limits).await;
     // No opening message at all.
     let (mut silent, _) = tokio_tungstenite::connect_async(format!("ws://{addr}/v1/stream")).await.unwrap();
     let event =

@@ -107,7 +107,7 @@ fn the_viewer_draws_both_skeletons_and_plays() {
     let dir = tempfile::tempdir().unwrap();
     let Some(files) = two_motions(dir.path(), 4.0, "happy") else { return };
     let runtime = tokio::runtime::Runtime::new().unwrap();
-    let addr = runtime.block_on(common::start(files.router()));
+    let addr = runtime.block_on(common::start(files.router(), serve::HEAD_TIMEOUT));
     let url = format!("http://{addr}/");
     assert_plays(&url);
 

@@ -7,16 +7,16 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use model::{DeviceSpec, ModelConfig, Variant, Weights};
-use train::{engine, AdamW, AdamWConfig, Batch, SplitMix};
+use train::{engine, random_stream, AdamW, AdamWConfig, Batch, SplitMix64};
 
-fn values(rng: &mut SplitMix, n: usize) -> Vec<f32> {
-    (0..n).map(|_| (rng.unit() * 2.0 - 1.0) as f32).collect()
+fn values(rng: &mut SplitMix64, n: usize) -> Vec<f32> {
+    (0..n).map(|_| (rng.unit_f64() * 2.0 - 1.0) as f32).collect()
 }
 
 fn bench_config(c: &mut Criterion, name: &str, config: ModelConfig, batch: usize, device: DeviceSpec) {
     let n = config.network.clone();
     let weights = Weights::init(config.clone(), 0);
-    let mut rng = SplitMix::new(1, 0, 0);
+    let mut rng = random_stream(1, 0, 0);
     let f = n.frames;
     let x_t = values(&mut rng, batch * f * n.features);
     let x0 = values(&mut rng, batch * f * n.features);

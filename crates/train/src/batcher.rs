@@ -74,8 +74,8 @@ impl Batcher {
                 self.text[s * f * dim..(s + 1) * f * dim].copy_from_slice(text);
             }
             self.t.push(rng.uniform.below(schedule.len()));
-            self.keep_style.push(rng.uniform.unit() >= drop);
-            self.keep_seed.push(rng.uniform.unit() >= drop);
+            self.keep_style.push(rng.uniform.unit_f64() >= drop);
+            self.keep_seed.push(rng.uniform.unit_f64() >= drop);
         }
         resize(&mut self.eps, self.x0.len());
         resize(&mut self.x_t, self.x0.len());

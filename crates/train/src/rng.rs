@@ -2,36 +2,13 @@
 //! timesteps, noise and condition-dropout masks per step, and the data order per epoch.
 
 use diffusion::GaussianNoise;
+use splitmix::SplitMix64;
 
-/// SplitMix64 of one stream.
-#[derive(Debug, Clone)]
-pub struct SplitMix(u64);
-
-impl SplitMix {
-    /// The stream `(seed, purpose, index)`.
-    pub fn new(seed: u64, purpose: u64, index: u64) -> Self {
-        let mut s = Self(seed ^ purpose.wrapping_mul(0xD1B5_4A32_D192_ED03));
-        s.0 ^= s.next_u64() ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        s
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1) with 53 bits.
-    pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    /// Uniform integer in 0..n (Lemire's multiply-shift; the bias is below 2⁻⁵⁰ for our n).
-    pub fn below(&mut self, n: usize) -> usize {
-        ((self.next_u64() as u128 * n as u128) >> 64) as usize
-    }
+/// The uniform stream `(seed, purpose, index)` of a run.
+pub fn random_stream(seed: u64, purpose: u64, index: u64) -> SplitMix64 {
+    let base = seed ^ purpose.wrapping_mul(splitmix::STREAM);
+    let first = SplitMix64::new(base).next_u64();
+    SplitMix64::new(base.wrapping_add(splitmix::GAMMA) ^ first ^ index.wrapping_mul(splitmix::GAMMA))
 }
 
 const STEP: u64 = 1;
@@ -41,7 +18,7 @@ const VALID: u64 = 4;
 
 /// The randomness of one training step.
 pub struct StepRng {
-    pub uniform: SplitMix,
+    pub uniform: SplitMix64,
     pub noise: GaussianNoise,
 }
 
@@ -56,9 +33,9 @@ impl StepRng {
     }
 
     fn new(seed: u64, purpose: u64, index: u64) -> Self {
-        let mut noise_seed = SplitMix::new(seed, NOISE + 16 * purpose, index);
+        let mut noise_seed = random_stream(seed, NOISE + 16 * purpose, index);
         Self {
-            uniform: SplitMix::new(seed, purpose, index),
+            uniform: random_stream(seed, purpose, index),
             noise: GaussianNoise::new(noise_seed.next_u64()),
         }
     }
@@ -66,7 +43,7 @@ impl StepRng {
 
 /// The window order of `epoch`: a Fisher–Yates shuffle of 0..n seeded by (seed, epoch).
 pub fn epoch_order(seed: u64, epoch: u64, n: usize) -> Vec<usize> {
-    let mut rng = SplitMix::new(seed, ORDER, epoch);
+    let mut rng = random_stream(seed, ORDER, epoch);
     let mut order: Vec<usize> = (0..n).collect();
     for i in (1..n).rev() {
         order.swap(i, rng.below(i + 1));
@@ -77,6 +54,12 @@ pub fn epoch_order(seed: u64, epoch: u64, n: usize) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn streams_are_those_runs_were_started_with() {
+        // A run resumed by a later build must draw what it drew before.
+        assert_eq!(random_stream(5, 3, 7).next_u64(), 16475522622052383905);
+    }
 
     #[test]
     fn orders_are_permutations_that_change_per_epoch_and_repeat_per_seed() {

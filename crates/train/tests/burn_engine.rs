@@ -11,7 +11,7 @@ use common::{config, tiny, windows, Owned};
 use model::{Checkpoint, DeviceSpec, Variant, Weights};
 use std::sync::atomic::AtomicBool;
 use train::{
-    engine, params, train, AdamW, AdamWConfig, Engine, Progress, SplitMix, TrainConfig, TrainOptions,
+    engine, params, random_stream, train, AdamW, AdamWConfig, Engine, Progress, TrainConfig, TrainOptions,
 };
 
 const ADAMW: AdamWConfig = AdamWConfig { lr: 1e-3, betas: [0.9, 0.999], eps: 1e-8, weight_decay: 0.01 };
@@ -58,8 +58,9 @@ fn the_tape_steps_as_the_reference_network() {
         let config = tiny(variant);
         let w = Weights::init(config.clone(), 3);
         let batch = Owned::random(&config, &[(true, true), (false, true), (true, false), (false, false)], 5);
-        let mut rng = SplitMix::new(8, 0, 0);
-        let x0: Vec<f32> = batch.x_t.iter().map(|v| v * 0.5 + ((rng.unit() - 0.5) * 3.0) as f32).collect();
+        let mut rng = random_stream(8, 0, 0);
+        let x0: Vec<f32> =
+            batch.x_t.iter().map(|v| v * 0.5 + ((rng.unit_f64() - 0.5) * 3.0) as f32).collect();
         let mut cpu = engine::open(&[DeviceSpec::Cpu], w.clone(), AdamW::new(&w)).unwrap();
         let mut burn = engine::open(&[DeviceSpec::Flex], w.clone(), AdamW::new(&w)).unwrap();
         let (lc, lb) = (steps(cpu.as_mut(), &batch, &x0, 1), steps(burn.as_mut(), &batch, &x0, 1));

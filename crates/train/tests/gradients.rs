@@ -9,7 +9,7 @@ mod common;
 
 use common::{tiny, Owned};
 use model::{Variant, Weights};
-use train::{backward, huber_loss, params, Scratch, SplitMix, Tape};
+use train::{backward, huber_loss, params, random_stream, Scratch, Tape};
 
 fn loss(w: &Weights, batch: &Owned, target: &[f32], tape: &mut Tape) -> f64 {
     let out = tape.forward(w, &batch.view()).to_vec();
@@ -21,11 +21,11 @@ fn check_variant(variant: Variant) {
     let w = Weights::init(config.clone(), 3);
     // Sample 0 keeps both conditions, 1 drops the style, 2 drops the seed.
     let batch = Owned::random(&config, &[(true, true), (false, true), (true, false)], 5);
-    let mut rng = SplitMix::new(11, 0, 0);
+    let mut rng = random_stream(11, 0, 0);
     let mut tape = Tape::default();
     let out = tape.forward(&w, &batch.view()).to_vec();
     // A target that puts elements on both sides of the Huber kink.
-    let target: Vec<f32> = out.iter().map(|v| v + ((rng.unit() - 0.5) * 4.0) as f32).collect();
+    let target: Vec<f32> = out.iter().map(|v| v + ((rng.unit_f64() - 0.5) * 4.0) as f32).collect();
     let mut d_out = vec![0.0; out.len()];
     huber_loss(&out, &target, batch.batch, &mut d_out);
     let mut grads = params::zeros_like(&w);

@@ -114,23 +114,19 @@ impl TensorSource for TensorMap {
 /// machinery, never for features): uniform in ±1/√fan_in, layer-norm weights and weight-norm gains near 1.
 #[derive(Debug, Clone)]
 pub struct RandomTensors {
-    state: u64,
+    rng: splitmix::SplitMix64,
     path: PathBuf,
 }
 
 impl RandomTensors {
     pub fn new(seed: u64) -> Self {
-        Self { state: seed ^ 0x9E37_79B9_7F4A_7C15, path: PathBuf::from(format!("<random seed {seed}>")) }
+        let rng = splitmix::SplitMix64::new(seed ^ splitmix::GAMMA);
+        Self { rng, path: PathBuf::from(format!("<random seed {seed}>")) }
     }
 
-    /// splitmix64 → uniform in [−1, 1).
+    /// Uniform in [−1, 1).
     fn next(&mut self) -> f32 {
-        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        ((z >> 40) as f32 / (1u64 << 23) as f32) - 1.0
+        self.rng.symmetric_f32(1.0)
     }
 }
 

@@ -102,6 +102,10 @@ pub struct ServeArgs {
     /// Wall time per stream, in seconds from its opening (then an error frame).
     #[arg(long, default_value_t = 300.0)]
     stream_timeout_s: f64,
+    /// Seconds a client has to send a request's head (request line and headers), from connecting or
+    /// from its previous response; the connection is closed past it.
+    #[arg(long, default_value_t = 30.0)]
+    head_timeout_s: f64,
     /// Seconds a refused client is told to wait (Retry-After).
     #[arg(long, default_value_t = 2)]
     retry_after_s: u32,
@@ -118,7 +122,10 @@ pub fn view(args: ViewArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     let (json, open) = (args.json, args.open);
-    serve::serve_blocking(args.addr, args.public, files.router(), |addr| announce(addr, json, open))?;
+    let router = files.router();
+    serve::serve_blocking(args.addr, args.public, router, serve::HEAD_TIMEOUT, |addr| {
+        announce(addr, json, open)
+    })?;
     Ok(())
 }
 
@@ -132,6 +139,7 @@ pub fn serve(args: ServeArgs) -> anyhow::Result<()> {
         body_timeout: seconds(args.body_timeout_s, "--body-timeout-s")?,
         stream_idle: seconds(args.stream_idle_s, "--stream-idle-s")?,
         stream_timeout: seconds(args.stream_timeout_s, "--stream-timeout-s")?,
+        head_timeout: seconds(args.head_timeout_s, "--head-timeout-s")?,
     };
     let generator = Generator::load_on(&args.checkpoint, args.variant, args.stats.as_deref(), args.device)?;
     let generator = match &args.wavlm {
@@ -157,8 +165,10 @@ pub fn serve(args: ServeArgs) -> anyhow::Result<()> {
         queue: serve::queue::Queue::new(args.queue, args.workers, args.retry_after_s),
         limits,
     };
-    let json = args.json;
-    serve::serve_blocking(args.addr, args.public, service.router(), |addr| announce(addr, json, false))?;
+    let (json, head_timeout) = (args.json, service.limits.head_timeout);
+    serve::serve_blocking(args.addr, args.public, service.router(), head_timeout, |addr| {
+        announce(addr, json, false)
+    })?;
     Ok(())
 }
 

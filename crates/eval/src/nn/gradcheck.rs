@@ -2,11 +2,12 @@
 //! the losses, and a small encoder–decoder stack under the MSE loss.
 
 use super::*;
+use splitmix::SplitMix64;
 
-fn random(n: usize, rng: &mut Rng, away_from_zero: bool) -> Vec<f32> {
+fn random(n: usize, rng: &mut SplitMix64, away_from_zero: bool) -> Vec<f32> {
     (0..n)
         .map(|_| {
-            let v = rng.symmetric(1.0);
+            let v = rng.symmetric_f32(1.0);
             if away_from_zero {
                 v.signum() * (0.2 + v.abs())
             } else {
@@ -54,14 +55,14 @@ fn check(mut net: Net, x: Vec<f32>, loss: Loss, h: f32, tol: f64) {
 
 /// A fixed random linear functional of the output: exact under finite differences of linear layers.
 fn projection(n: usize, seed: u64) -> impl Fn(&[f32]) -> (f64, Vec<f32>) {
-    let c = random(n, &mut Rng::new(seed), false);
+    let c = random(n, &mut SplitMix64::new(seed), false);
     move |y: &[f32]| (y.iter().zip(&c).map(|(a, b)| f64::from(a * b)).sum(), c.clone())
 }
 
 fn check_layer(layer: Layer, input: Shape, seed: u64) {
     let net = Net::new(vec![layer], input, seed).unwrap();
     let (c, t) = net.shape_after(1);
-    let x = random(input.0 * input.1, &mut Rng::new(seed + 1), true);
+    let x = random(input.0 * input.1, &mut SplitMix64::new(seed + 1), true);
     check(net, x, &projection(c * t, seed + 2), 1e-2, 2e-3);
 }
 
@@ -95,8 +96,8 @@ fn linear_leaky_relu_and_reshape() {
 #[test]
 fn losses() {
     let net = Net::new(vec![Layer::Linear { cin: 4, cout: 3 }], (4, 1), 8).unwrap();
-    let target = random(3, &mut Rng::new(9), false);
-    let x = random(4, &mut Rng::new(10), false);
+    let target = random(3, &mut SplitMix64::new(9), false);
+    let x = random(4, &mut SplitMix64::new(10), false);
     check(net.clone(), x.clone(), &|y: &[f32]| mse(y, &target, 2.0), 1e-2, 2e-3);
     check(net, x, &|y: &[f32]| cross_entropy(y, 1, 2.0), 1e-2, 2e-3);
 }
@@ -118,8 +119,8 @@ fn encoder_decoder_stack_under_mse() {
     ];
     let net = Net::new(layers, (2, 10), 11).unwrap();
     assert_eq!(net.shape_after(net.layers().len()), (2, 4));
-    let x = random(20, &mut Rng::new(12), false);
-    let target = random(8, &mut Rng::new(13), false);
+    let x = random(20, &mut SplitMix64::new(12), false);
+    let target = random(8, &mut SplitMix64::new(13), false);
     // A small step keeps LeakyReLU kinks out of the differences; f32 rounding sets the tolerance.
     check(net, x, &|y: &[f32]| mse(y, &target, 1.0), 2e-3, 1e-2);
 }
@@ -127,7 +128,7 @@ fn encoder_decoder_stack_under_mse() {
 #[test]
 fn batch_gradient_is_the_sum_of_sample_gradients() {
     let net = Net::new(vec![Layer::Linear { cin: 3, cout: 2 }], (3, 1), 14).unwrap();
-    let xs: Vec<Vec<f32>> = (0..19).map(|i| random(3, &mut Rng::new(100 + i), false)).collect();
+    let xs: Vec<Vec<f32>> = (0..19).map(|i| random(3, &mut SplitMix64::new(100 + i), false)).collect();
     let inputs: Vec<&[f32]> = xs.iter().map(Vec::as_slice).collect();
     let target = [0.5f32, -0.5];
     let (loss, grad) = net.batch_gradient(&inputs, |_, y| mse(y, &target, 1.0));

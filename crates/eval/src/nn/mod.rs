@@ -10,7 +10,7 @@ mod rng;
 pub use adam::Adam;
 pub use layers::Conv;
 pub use net::{Layer, Net, Shape};
-pub use rng::Rng;
+pub use rng::shuffle;
 
 /// Mean squared error of `y` against `target` and its gradient `2 (y − target) / (n · scale)`, where the
 /// loss is also divided by `scale` (the batch size, so a batch sums to its mean).

@@ -1,9 +1,9 @@
 //! A sequential network over `(channels, frames)` activations with one flat f32 parameter vector.
 
 use super::layers::{self, Conv};
-use super::rng::Rng;
 use crate::{Error, Result};
 use rayon::prelude::*;
+use splitmix::SplitMix64;
 
 /// One layer. `Linear` flattens its input (channel-major, like `torch.flatten`) and outputs `(cout, 1)`;
 /// `Reshape` turns `(n, 1)` into `(channels, n / channels)` (the decoder's `view(-1, 4, frames)`).
@@ -118,10 +118,10 @@ impl Net {
     /// Checks that the layers chain from `input` and initialises them as PyTorch does, from `seed`.
     pub fn new(layers: Vec<Layer>, input: Shape, seed: u64) -> Result<Self> {
         let mut net = Self::shaped(layers, input)?;
-        let mut rng = Rng::new(seed);
+        let mut rng = SplitMix64::new(seed);
         for (layer, &at) in net.layers.iter().zip(&net.offsets) {
             let bound = layer.init_bound();
-            net.params[at..at + layer.params()].iter_mut().for_each(|p| *p = rng.symmetric(bound));
+            net.params[at..at + layer.params()].iter_mut().for_each(|p| *p = rng.symmetric_f32(bound));
         }
         Ok(net)
     }

@@ -1,34 +1,13 @@
-//! A small seeded generator (SplitMix64) for weight initialisation and batch order: the same seed gives
-//! the same stream on every platform.
+//! Batch order for training the evaluation networks, from the workspace's seeded generator (the same
+//! seed gives the same order on every platform).
 
-#[derive(Debug, Clone)]
-pub struct Rng(u64);
+use splitmix::SplitMix64;
 
-impl Rng {
-    pub fn new(seed: u64) -> Self {
-        Self(seed)
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[-bound, bound)`.
-    pub fn symmetric(&mut self, bound: f32) -> f32 {
-        let unit = (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32;
-        (2.0 * unit - 1.0) * bound
-    }
-
-    /// Fisher–Yates shuffle.
-    pub fn shuffle<T>(&mut self, items: &mut [T]) {
-        for i in (1..items.len()).rev() {
-            let j = (self.next_u64() % (i as u64 + 1)) as usize;
-            items.swap(i, j);
-        }
+/// Fisher–Yates shuffle of `items`.
+pub fn shuffle<T>(rng: &mut SplitMix64, items: &mut [T]) {
+    for i in (1..items.len()).rev() {
+        let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+        items.swap(i, j);
     }
 }
 
@@ -37,15 +16,12 @@ mod tests {
     use super::*;
 
     #[test]
-    fn seeded_and_bounded() {
-        let (mut a, mut b) = (Rng::new(7), Rng::new(7));
-        assert_eq!(a.next_u64(), b.next_u64());
-        assert_ne!(Rng::new(8).next_u64(), Rng::new(7).next_u64());
-        let v: Vec<f32> = (0..1000).map(|_| a.symmetric(0.5)).collect();
-        assert!(v.iter().all(|x| (-0.5..0.5).contains(x)));
-        assert!(v.iter().any(|&x| x > 0.4) && v.iter().any(|&x| x < -0.4));
+    fn a_seeded_permutation() {
         let mut order: Vec<usize> = (0..10).collect();
-        a.shuffle(&mut order);
+        shuffle(&mut SplitMix64::new(7), &mut order);
+        let mut again: Vec<usize> = (0..10).collect();
+        shuffle(&mut SplitMix64::new(7), &mut again);
+        assert_eq!(order, again);
         let mut sorted = order.clone();
         sorted.sort();
         assert_eq!(sorted, (0..10).collect::<Vec<_>>());

@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use model::{ModelConfig, Variant};
-use train::{Batch, InMemoryWindows, SplitMix, TrainConfig, WindowDims};
+use train::{random_stream, Batch, InMemoryWindows, SplitMix64, TrainConfig, WindowDims};
 
 /// The gradient-check configuration of the brief: latent 16, 2 layers, 2 heads, local_heads 2, ff 32,
 /// 12 features, 22 frames, window 11, 4 seed frames, small audio and text widths.
@@ -29,8 +29,8 @@ pub struct Owned {
     pub keep_seed: Vec<bool>,
 }
 
-fn normal(rng: &mut SplitMix, n: usize) -> Vec<f32> {
-    (0..n).map(|_| ((rng.unit() + rng.unit() + rng.unit() - 1.5) * 2.0) as f32).collect()
+fn normal(rng: &mut SplitMix64, n: usize) -> Vec<f32> {
+    (0..n).map(|_| ((rng.unit_f64() + rng.unit_f64() + rng.unit_f64() - 1.5) * 2.0) as f32).collect()
 }
 
 impl Owned {
@@ -38,7 +38,7 @@ impl Owned {
     pub fn random(config: &ModelConfig, keep: &[(bool, bool)], seed: u64) -> Self {
         let n = &config.network;
         let b = keep.len();
-        let mut rng = SplitMix::new(seed, 99, 0);
+        let mut rng = random_stream(seed, 99, 0);
         let f = n.frames;
         let styles = config.styles();
         let mut style = vec![0.0; b * styles];
