@@ -113,7 +113,10 @@ async fn the_service_answers_every_client_in_bounded_memory() {
     let dir = tempfile::tempdir().unwrap();
     let Some(ckpt) = common::checkpoint(dir.path()) else { return };
     let addr = common::start_service(&ckpt, CAPACITY, limits()).await;
-    let http = reqwest::Client::builder().timeout(ANSWER_WITHIN).build().unwrap();
+    // A pooled connection must go idle for less than the server's head timeout, or the server may close
+    // it while a request is on its way (seen once in a 3-minute soak as a failed health check).
+    let idle = limits().head_timeout / 2;
+    let http = reqwest::Client::builder().timeout(ANSWER_WITHIN).pool_idle_timeout(idle).build().unwrap();
     let client = Arc::new(Client { addr, http, wav: common::wav(&common::speech_samples(1.5)) });
     let (requests, seconds) = soak_size();
     let rss_start = rss_mib();
