@@ -5,6 +5,7 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
+    ohgesture_fuzz::let_caught_panics_unwind();
     let path = ohgesture_fuzz::scratch("speech", data);
     let Ok(decoded) = audio::decode(&path, 30.0) else { return };
     let mono = decoded.to_mono();

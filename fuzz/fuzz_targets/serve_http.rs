@@ -68,7 +68,6 @@ fn start() -> SocketAddr {
         stream_timeout: Duration::from_secs(5),
         head_timeout: Duration::from_secs(1),
     };
-    let head_timeout = limits.head_timeout;
     let service = Service { generator: Arc::new(generator), vectors: None, queue: Queue::new(2, 1, 1), limits };
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || {
@@ -76,7 +75,7 @@ fn start() -> SocketAddr {
         runtime.block_on(async move {
             let listener = serve::bind("127.0.0.1:0".parse().unwrap(), false).await.unwrap();
             tx.send(listener.local_addr().unwrap()).unwrap();
-            serve::serve(listener, service.router(), head_timeout).await;
+            serve::serve(listener, service.app()).await;
         });
     });
     rx.recv().unwrap()

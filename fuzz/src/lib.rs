@@ -14,3 +14,15 @@ pub fn scratch(name: &str, data: &[u8]) -> PathBuf {
     std::fs::write(&path, data).expect("scratch file");
     path
 }
+
+/// Lets panics that the code under test catches itself stay caught (audio turns a panic inside
+/// symphonia into an error): libfuzzer-sys's hook aborts at every panic, before any unwinding. A
+/// panic nobody catches still ends the run, as libfuzzer-sys aborts when one reaches the target's
+/// boundary; this hook prints it first.
+pub fn let_caught_panics_unwind() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        drop(std::panic::take_hook());
+        std::panic::set_hook(Box::new(|info| eprintln!("{info}")));
+    });
+}

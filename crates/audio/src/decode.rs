@@ -5,12 +5,13 @@
 //! soundfile), 8-bit PCM `(u8 − 128) / 128`, float PCM is kept. The mono mix is the channel mean
 //! (librosa's `to_mono`).
 
+use crate::decoded::{Decoded, DurationLimit};
 use crate::loudness::{normalize_loudness, DEFAULT_TARGET_LUFS};
-use crate::resample::resample;
+use crate::resample::{resample, MAX_RATE_HZ};
 use crate::{Error, Result};
 use std::fs::File;
 use std::io::Read;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Mono audio at a sample rate. Samples are nominally in [−1, 1].
 #[derive(Debug, Clone, PartialEq)]
@@ -53,27 +54,6 @@ impl LoadOptions {
     }
 }
 
-/// Decoded audio before the mono mix: interleaved samples.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Decoded {
-    pub interleaved: Vec<f32>,
-    pub channels: usize,
-    pub sample_rate_hz: u32,
-}
-
-impl Decoded {
-    /// The channel mean, one value per frame.
-    pub fn to_mono(&self) -> Vec<f32> {
-        if self.channels == 1 {
-            return self.interleaved.clone();
-        }
-        self.interleaved
-            .chunks_exact(self.channels)
-            .map(|f| (f.iter().map(|&s| s as f64).sum::<f64>() / self.channels as f64) as f32)
-            .collect()
-    }
-}
-
 /// Reads `path`, mixes to mono, resamples and normalises as `options` say.
 pub fn load(path: &Path, options: &LoadOptions) -> Result<Waveform> {
     let decoded = decode(path, options.max_duration_s)?;
@@ -106,6 +86,10 @@ pub fn decode(path: &Path, max_duration_s: f64) -> Result<Decoded> {
     if decoded.interleaved.is_empty() {
         return Err(Error::Empty { path: path.to_owned() });
     }
+    if !(1..=MAX_RATE_HZ).contains(&decoded.sample_rate_hz) {
+        let what = format!("a sample rate of {} Hz (expected 1 to {MAX_RATE_HZ})", decoded.sample_rate_hz);
+        return Err(Error::Corrupt { path: path.to_owned(), what });
+    }
     Ok(decoded)
 }
 
@@ -118,22 +102,6 @@ fn read_up_to(f: &mut File, buf: &mut [u8]) -> std::io::Result<usize> {
         }
     }
     Ok(n)
-}
-
-/// The duration check, applied to the header's length and again while samples arrive.
-pub(crate) struct DurationLimit {
-    pub path: PathBuf,
-    pub max_s: f64,
-}
-
-impl DurationLimit {
-    pub fn check(&self, frames: u64, rate_hz: u32) -> Result<()> {
-        let duration_s = frames as f64 / rate_hz.max(1) as f64;
-        if duration_s > self.max_s {
-            return Err(Error::TooLong { path: self.path.clone(), duration_s, max_s: self.max_s });
-        }
-        Ok(())
-    }
 }
 
 fn decode_wav(path: &Path, limit: &DurationLimit) -> Result<Decoded> {

@@ -1,7 +1,8 @@
 //! Non-WAV containers (FLAC) through symphonia.
 
-use crate::decode::{Decoded, DurationLimit};
+use crate::decoded::{Decoded, DurationLimit};
 use crate::{Error, Result};
+use std::panic::AssertUnwindSafe;
 use std::path::Path;
 use symphonia::core::codecs::audio::AudioDecoderOptions;
 use symphonia::core::errors::Error as SymError;
@@ -11,7 +12,22 @@ use symphonia::core::io::MediaSourceStream;
 use symphonia::core::meta::MetadataOptions;
 
 /// Decodes the default audio track of `path` to interleaved f32.
+///
+/// symphonia's demuxers do unchecked arithmetic on header fields (0.6.1's WAVE reader multiplies a
+/// `fmt ` chunk's channel count by its sample width in a u16), which panics where overflow checks
+/// are on; a hostile file must be an error naming it, not a dead service or batch run.
 pub(crate) fn decode_other(path: &Path, limit: &DurationLimit) -> Result<Decoded> {
+    std::panic::catch_unwind(AssertUnwindSafe(|| decode_unguarded(path, limit))).unwrap_or_else(|panic| {
+        let why = panic
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| panic.downcast_ref::<&str>().copied())
+            .unwrap_or("a panic");
+        Err(Error::Corrupt { path: path.to_owned(), what: format!("the decoder failed on it ({why})") })
+    })
+}
+
+fn decode_unguarded(path: &Path, limit: &DurationLimit) -> Result<Decoded> {
     let file = std::fs::File::open(path).map_err(|source| Error::Io { path: path.to_owned(), source })?;
     let mss = MediaSourceStream::new(Box::new(file), Default::default());
     let mut hint = Hint::new();

@@ -10,6 +10,7 @@
 pub mod acoustic;
 mod decode;
 mod decode_symphonia;
+mod decoded;
 mod error;
 pub mod loudness;
 mod mat;
@@ -18,7 +19,8 @@ mod resample;
 pub mod spectral;
 pub mod wavlm;
 
-pub use decode::{decode, load, Decoded, LoadOptions, Waveform};
+pub use decode::{decode, load, LoadOptions, Waveform};
+pub use decoded::Decoded;
 pub use error::{Error, Result};
 pub use mat::Mat;
-pub use resample::resample;
+pub use resample::{resample, MAX_RATE_HZ};

@@ -7,12 +7,16 @@ use rubato::{Fft, FixedSync, Resampler};
 /// Frames per resampler chunk (input side).
 const CHUNK_FRAMES: usize = 4096;
 
+/// The highest sample rate read or resampled (DXD's 384 kHz doubled). The resampler's FFTs grow
+/// with the rates' ratio, so a header claiming hundreds of MHz would take minutes, not a clear error.
+pub const MAX_RATE_HZ: u32 = 768_000;
+
 /// Resamples mono `samples` from `from_hz` to `to_hz`. The output has `ceil(n · to_hz / from_hz)`
 /// samples (as librosa's `resample`), with the resampler's delay removed, so sample times line up.
 pub fn resample(samples: &[f32], from_hz: u32, to_hz: u32) -> Result<Vec<f32>> {
     let err = |what: String| Error::Resample { from_hz, to_hz, what };
-    if from_hz == 0 || to_hz == 0 {
-        return Err(err("sample rates must be positive".into()));
+    if from_hz == 0 || to_hz == 0 || from_hz.max(to_hz) > MAX_RATE_HZ {
+        return Err(err(format!("sample rates must be 1 to {MAX_RATE_HZ} Hz")));
     }
     if from_hz == to_hz || samples.is_empty() {
         return Ok(samples.to_vec());
@@ -75,5 +79,6 @@ mod tests {
         assert_eq!(resample(&vec![0.0; 1001], 24000, 16000).unwrap().len(), 668);
         assert_eq!(resample(&[0.1, 0.2], 16000, 16000).unwrap(), vec![0.1, 0.2]);
         assert!(matches!(resample(&[0.0], 0, 16000), Err(Error::Resample { .. })));
+        assert!(matches!(resample(&[0.0; 8], 704_756_608, 16000), Err(Error::Resample { .. })));
     }
 }

@@ -17,6 +17,7 @@ const FIXTURES: [(&str, usize, u32, usize); 8] = [
 ];
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn every_fixture_decodes_to_its_duration_at_16k() {
     for (name, channels, rate, frames) in FIXTURES {
         let Some(path) = fileio::fixture(name) else { return };
@@ -33,6 +34,7 @@ fn every_fixture_decodes_to_its_duration_at_16k() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn pcm16_is_int16_over_32768_like_librosa() {
     let Some(path) = fileio::fixture("golden/onsets_mfa_acoustic_corpus.npz") else { return };
     let want = fileio::Npz::open(&path).unwrap().array::<f32>("y").unwrap().data;
@@ -42,6 +44,7 @@ fn pcm16_is_int16_over_32768_like_librosa() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn stereo_is_the_channel_mean() {
     let Some(path) = fileio::fixture("speech/mfa_michaelandsickmichael_stereo.wav") else { return };
     let native = decode(&path, 7200.0).unwrap();
@@ -130,11 +133,49 @@ fn bad_files_are_named_errors() {
     let err = decode(&huge, 1e9).unwrap_err();
     assert!(matches!(err, Error::Corrupt { .. }) && err.to_string().contains("holds at most 54"), "{err}");
 
+    // Found by fuzzing: a header's 704 MHz rate made resampling to 16 kHz run for minutes.
+    let mut fast = bytes[..44 + 64].to_vec();
+    fast[24..28].copy_from_slice(&704_756_608u32.to_le_bytes());
+    fast[28..32].copy_from_slice(&(704_756_608u32 * 2).to_le_bytes());
+    fast[40..44].copy_from_slice(&64u32.to_le_bytes());
+    let fast_path = dir.path().join("fast.wav");
+    std::fs::write(&fast_path, &fast).unwrap();
+    let err = decode(&fast_path, 10.0).unwrap_err();
+    assert!(matches!(err, Error::Corrupt { .. }) && err.to_string().contains("704756608 Hz"), "{err}");
+
     let missing = dir.path().join("missing.flac");
     assert!(matches!(decode(&missing, 10.0), Err(Error::Io { .. })));
 }
 
+/// Found by fuzzing: a file that is not WAV by its first bytes goes to symphonia, whose probe scans
+/// ahead for a container's marker; a RIFF/WAVE header found further on with 65,535 channels of 16
+/// bits overflowed a u16 in its WAVE reader (a panic under overflow checks). A panic inside
+/// symphonia is now an error naming the file.
 #[test]
+fn a_header_that_breaks_the_fallback_decoder_is_an_error() {
+    let mut bytes = b"this is no audio header".repeat(20);
+    bytes.extend_from_slice(b"RIFF\x24\xc0\x01\x00WAVEfmt \x10\x00\x00\x00");
+    let (pcm, channels, bits) = (1u16, u16::MAX, 16u16);
+    for field in [pcm.to_le_bytes(), channels.to_le_bytes()] {
+        bytes.extend_from_slice(&field);
+    }
+    for field in [48_000u32.to_le_bytes(), 96_000u32.to_le_bytes()] {
+        bytes.extend_from_slice(&field);
+    }
+    for field in [2u16.to_le_bytes(), bits.to_le_bytes()] {
+        bytes.extend_from_slice(&field);
+    }
+    bytes.extend_from_slice(b"data\x00\xc0\x01\x00");
+    bytes.extend((0..4096u32).map(|i| (i * 7919 % 251) as u8));
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("stray.wav");
+    std::fs::write(&path, &bytes).unwrap();
+    let err = decode(&path, 10.0).unwrap_err();
+    assert!(matches!(err, Error::Corrupt { .. }) && err.to_string().contains("stray.wav"), "{err}");
+}
+
+#[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn loudness_normalisation_reaches_the_target() {
     let Some(path) = fileio::fixture("speech/mfa_acoustic_corpus.wav") else { return };
     let w = load(&path, &LoadOptions::default().with_loudness()).unwrap();

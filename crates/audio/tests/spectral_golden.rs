@@ -28,6 +28,7 @@ fn assert_close(name: &str, got: &[f64], want: &[f64], rtol: f64, atol: f64) {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn mel_and_mfcc_match_librosa() {
     let Some(path) = fileio::fixture("golden/mel_mfa_acoustic_corpus.npz") else { return };
     let mut g = Npz::open(&path).unwrap();
@@ -79,16 +80,19 @@ fn check_onsets(file: &str) {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn onsets_match_librosa_zeggs_067() {
     check_onsets("golden/onsets_zeggs_067_30s.npz");
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn onsets_match_librosa_mfa_corpus() {
     check_onsets("golden/onsets_mfa_acoustic_corpus.npz");
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn onsets_match_librosa_dsg_tts_16k() {
     check_onsets("golden/onsets_dsg_tts_16k.npz");
 }

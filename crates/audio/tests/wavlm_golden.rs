@@ -58,18 +58,21 @@ fn check(model: &WavLm, io: &mut Npz, io_path: &Path, tag: &str, frames: usize) 
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn hf_safetensors_reproduces_transformers_1s() {
     let Some((model, mut io, path)) = small_model() else { return };
     check(&model, &mut io, &path, "1s", 49);
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn hf_safetensors_reproduces_transformers_4p4s() {
     let Some((model, mut io, path)) = small_model() else { return };
     check(&model, &mut io, &path, "4p4s", 219);
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn the_unilm_key_map_agrees_with_the_canonical_names() {
     let Some(path) = fileio::fixture("golden/wavlm_key_map_hf_to_unilm.json") else { return };
     let map: std::collections::BTreeMap<String, String> =
@@ -81,6 +84,7 @@ fn the_unilm_key_map_agrees_with_the_canonical_names() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn a_missing_or_misshapen_tensor_is_a_clear_error() {
     let Some(weights) = fileio::fixture("golden/wavlm_small_hf.safetensors") else { return };
     // The small file with WavLM-Large's structure: the first conv layer's shape is fine (512,1,10), the
@@ -110,6 +114,7 @@ fn assert_rows(name: &str, got: &[f32], want: &[f32]) {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn whole_files_go_window_by_window_with_the_peers_conventions() {
     let Some((model, mut io, _)) = small_model() else { return };
     let wav = io.array::<f32>("wav_4p4s").unwrap().data;
@@ -148,6 +153,7 @@ fn whole_files_go_window_by_window_with_the_peers_conventions() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn too_short_input_and_bad_layers_are_errors() {
     let Some((model, _, _)) = small_model() else { return };
     assert!(model.forward(&[0.1; 399], false).unwrap_err().to_string().contains("at least 400 samples"));

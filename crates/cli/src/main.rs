@@ -81,10 +81,23 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
-            eprintln!("error: {err:#}");
+            eprintln!("error: {}", as_flags(&err));
             ExitCode::FAILURE
         }
     }
+}
+
+/// `{err:#}`, with the libraries' settings (`steps 0: …`) named as the flags that set them
+/// (`--steps 0: …`): every setting error's message starts with the setting's name.
+fn as_flags(err: &anyhow::Error) -> String {
+    let setting = |e: &(dyn std::error::Error + 'static)| {
+        e.downcast_ref::<generate::Error>().and_then(generate::Error::setting).is_some()
+            || e.downcast_ref::<diffusion::Error>().is_some()
+            || e.downcast_ref::<generate::EmotionError>().is_some()
+    };
+    let parts: Vec<String> =
+        err.chain().map(|e| if setting(e) { format!("--{e}") } else { e.to_string() }).collect();
+    parts.join(": ")
 }
 
 /// `ohgesture … --json | head` ends quietly when the reader closes the pipe, as Unix tools do (Rust

@@ -39,6 +39,7 @@ fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn acoustic_features_of_a_fixture_with_a_json_summary() {
     let Some(wav) = fileio::fixture("speech/mfa_dummy_1s.wav") else { return };
     let dir = tempfile::tempdir().unwrap();
@@ -54,6 +55,7 @@ fn acoustic_features_of_a_fixture_with_a_json_summary() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn wavlm_from_the_unilm_pt_and_hf_safetensors_reproduces_transformers() {
     let (Some(io), Some(pt), Some(st), Some(cfg)) = (
         fileio::fixture("golden/wavlm_small_io.npz"),

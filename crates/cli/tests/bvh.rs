@@ -55,6 +55,7 @@ fn info_json_lists_joints_parents_channels_and_timing() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn info_json_on_the_zeggs_take() {
     let Some(path) = fileio::fixture("zeggs/067_Speech_2_x_1_0_30fps_unifiedgesture.bvh") else { return };
     let v: Value = serde_json::from_str(&ok_stdout(&["bvh", "info", "--json", s(&path)])).unwrap();

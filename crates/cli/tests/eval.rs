@@ -70,6 +70,7 @@ fn bad_extractor_checkpoint_names_the_file() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn report_on_real_take() {
     let (Some(bvh_path), Some(wav)) = (
         fileio::fixture("zeggs/067_Speech_2_x_1_0_30fps_unifiedgesture.bvh"),

@@ -12,6 +12,7 @@ fn s(p: &Path) -> &str {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn encode_matches_dsg_and_decode_round_trips() {
     let Some(take) = fileio::fixture("zeggs/067_Speech_2_x_1_0_30fps_unifiedgesture.bvh") else { return };
     let golden = fileio::fixture("golden/zeggs_features_067.npz").unwrap();
@@ -60,6 +61,7 @@ fn encode_matches_dsg_and_decode_round_trips() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn normalised_decode_reproduces_dsg_with_repeat_frames() {
     let Some(io) = fileio::fixture("golden/dsg_pose2bvh_io.npz") else { return };
     let mean = fileio::fixture("zeggs/dsg_zeggs_mean_1141.npz").unwrap();
@@ -87,6 +89,7 @@ fn normalised_decode_reproduces_dsg_with_repeat_frames() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn errors_name_the_problem() {
     let Some(cmu) = fileio::fixture("bvh/cmu_01_01_assimp.bvh") else { return };
     let dir = tempfile::tempdir().unwrap();

@@ -40,6 +40,7 @@ fn generate(ckpt: &Path, stats: &Path, audio: &Path, out: &Path, extra: &[&str])
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn any_length_gives_a_bvh_of_that_duration() {
     let Some((ckpt, stats)) = with_zeggs_stats("golden/dsg_random_init_state_dict.pt") else { return };
     let dir = tempfile::tempdir().unwrap();
@@ -60,6 +61,7 @@ fn any_length_gives_a_bvh_of_that_duration() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn mismatched_inputs_are_clear_errors_and_leave_no_file() {
     let Some((ckpt, stats)) = with_zeggs_stats("golden/dsg_random_init_state_dict.pt") else { return };
     let dir = tempfile::tempdir().unwrap();
@@ -70,14 +72,18 @@ fn mismatched_inputs_are_clear_errors_and_leave_no_file() {
     let err = String::from_utf8_lossy(&run.stderr);
     assert!(err.contains("13") && err.contains("1024"), "{err}");
     let audio = write_features(dir.path(), 40, 1024);
+    // The libraries name settings; the command line names them as its flags.
     let run = generate(&ckpt, &stats, &audio, &out, &["--steps", "2", "--emotion", "joyful"]);
-    assert!(String::from_utf8_lossy(&run.stderr).contains("joyful"));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("error: --emotion 'joyful'"));
     let run = generate(&ckpt, &stats, &audio, &out, &["--steps", "0"]);
-    assert!(String::from_utf8_lossy(&run.stderr).contains("--steps 0"));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("error: --steps 0: expected 1 to "));
+    let run = generate(&ckpt, &stats, &audio, &out, &["--eta", "2"]);
+    assert!(String::from_utf8_lossy(&run.stderr).contains("error: --eta 2: expected a number from 0 to 1"));
     assert!(!out.exists());
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn speech_is_encoded_as_the_checkpoint_expects() {
     let (Some((ckpt, stats)), Some(wav), Some(small)) = (
         with_zeggs_stats("golden/dsg_random_init_state_dict.pt"),
@@ -115,6 +121,7 @@ fn speech_is_encoded_as_the_checkpoint_expects() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn a_transcript_feeds_the_text_of_an_ohgesture_checkpoint() {
     let (Some((ckpt, stats)), Some(vectors)) = (
         with_zeggs_stats("golden/ohg_random_init.safetensors"),

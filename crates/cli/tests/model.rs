@@ -53,6 +53,7 @@ fn max_diff(a: &[f32], b: &[f32]) -> f32 {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn denoise_writes_out_and_out_uncond_and_convert_round_trips() {
     let (Some(pt), Some(case), Some(mean)) = (
         fixture("golden/dsg_random_init_state_dict.pt"),
@@ -118,6 +119,7 @@ fn denoise_writes_out_and_out_uncond_and_convert_round_trips() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn mismatched_variant_and_bad_inputs_fail_with_the_reason() {
     let (Some(pt), Some(case), Some(ohg_case)) = (
         fixture("golden/dsg_random_init_state_dict.pt"),

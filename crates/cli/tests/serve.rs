@@ -67,6 +67,7 @@ fn view_prints_the_url_and_serves_only_the_page_and_its_files() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn refusals_are_clear() {
     let dir = tempfile::tempdir().unwrap();
     let motion = dir.path().join("out.bvh");

@@ -11,6 +11,7 @@ fn fixture(rel: &str) -> Option<String> {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn words_lists_a_transcript_as_json() {
     let Some(tsv) = fixture("zeggs/001_Neutral_0_x_1_0.words.tsv") else { return };
     let out = ohgesture(&["text", "words", &tsv, "--json"]);
@@ -22,6 +23,7 @@ fn words_lists_a_transcript_as_json() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn align_writes_frames_of_word_vectors() {
     let (Some(grid), Some(vec)) =
         (fixture("zeggs/001_Neutral_0_x_1_0.TextGrid"), fixture("vectors/gensim_lee_fasttext.vec"))
@@ -61,6 +63,7 @@ fn align_writes_frames_of_word_vectors() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn subword_vectors_need_a_bin_and_fill_unknown_words() {
     let (Some(tsv), Some(vec), Some(bin)) = (
         fixture("speech/dsg_tts_align_process.tsv"),
@@ -87,6 +90,7 @@ fn subword_vectors_need_a_bin_and_fill_unknown_words() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn clear_errors_for_tiers_and_untimed_text() {
     let (Some(grid), Some(lab), Some(vec)) = (
         fixture("speech/mfa_michaelandsickmichael.TextGrid"),

@@ -14,7 +14,7 @@
 
 use crate::rng::Rng;
 use crate::skeleton::{joint, skeleton, HIPS_HEIGHT_CM};
-use crate::style::{Emotion, GestureStyle};
+use crate::style::{Emotion, GestureStyle, Style};
 use glam::{DQuat, DVec3};
 use motion::zeggs::JOINT_COUNT;
 use motion::LocalPose;

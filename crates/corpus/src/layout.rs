@@ -7,6 +7,7 @@
 
 use std::fmt::Write;
 use std::path::Path;
+use takes::{Emotion, TakeName};
 
 /// The file that marks a folder as a corpus (and describes it).
 pub const CORPUS_JSON: &str = "corpus.json";
@@ -21,24 +22,19 @@ pub const TAKE_EXTENSIONS: [&str; 3] = ["bvh", "wav", "TextGrid"];
 
 /// A take's identity in the layout.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct TakeName {
+pub struct CorpusTake {
     /// 1-based number across all styles.
     pub number: usize,
-    pub style: &'static str,
+    pub emotion: Emotion,
     /// 0-based index within the style.
     pub index: usize,
     pub validation: bool,
 }
 
-impl TakeName {
-    /// The ZeroEGGS take name, e.g. `003_Happy_2`.
-    pub fn base(&self) -> String {
-        format!("{:03}_{}_{}", self.number, self.style, self.index)
-    }
-
-    /// The file stem of the trimmed files, e.g. `003_Happy_2_x_1_0`.
-    pub fn stem(&self) -> String {
-        format!("{}_x_1_0", self.base())
+impl CorpusTake {
+    /// Its ZeroEGGS name: base `003_Happy_2`, stem `003_Happy_2_x_1_0`.
+    pub fn name(&self) -> TakeName {
+        TakeName::numbered(self.number, self.emotion.name(), self.index)
     }
 }
 
@@ -51,19 +47,19 @@ fn timecode(seconds: f64) -> String {
 
 /// `info.csv` with the ZeroEGGS columns, one row per take of `(name, duration_s)`. Timecodes start at
 /// zero (the files are already trimmed); there is no clap and one capture session.
-pub fn info_csv(takes: &[(TakeName, f64)]) -> String {
+pub fn info_csv(takes: &[(CorpusTake, f64)]) -> String {
     let mut out = String::from(
         "audio_filename,audio_start_time,audio_end_time,audio_duration,audio_clap_time,anim_fbx_file,\
          anim_start_time,anim_end_time,anim_duration,anim_clap_time,style,capture_session,\
          acting_start_time,acting_end_time,anim_bvh,validation\n",
     );
-    for (name, duration_s) in takes {
-        let (base, zero, end) = (name.base(), timecode(0.0), timecode(*duration_s));
-        let flag = if name.validation { "TRUE" } else { "FALSE" };
+    for (take, duration_s) in takes {
+        let (base, zero, end) = (take.name().base, timecode(0.0), timecode(*duration_s));
+        let flag = if take.validation { "TRUE" } else { "FALSE" };
         let _ = writeln!(
             out,
             "{base}.wav,{zero},{end},{end},,,{zero},{end},{end},No Clapping,{},1,{zero},{end},{base}.bvh,{flag}",
-            name.style
+            take.emotion
         );
     }
     out
@@ -111,10 +107,10 @@ mod tests {
 
     #[test]
     fn names_and_info_rows_follow_zeroeggs() {
-        let name = TakeName { number: 13, style: "Happy", index: 2, validation: false };
-        assert_eq!(name.stem(), "013_Happy_2_x_1_0");
+        let name = CorpusTake { number: 13, emotion: Emotion::Happy, index: 2, validation: false };
+        assert_eq!(name.name().stem, "013_Happy_2_x_1_0");
         assert_eq!(timecode(3725.5), "01:02:05:15");
-        let held = TakeName { number: 14, style: "Happy", index: 3, validation: true };
+        let held = CorpusTake { number: 14, emotion: Emotion::Happy, index: 3, validation: true };
         let csv = info_csv(&[(name, 20.0), (held, 19.5)]);
         let lines: Vec<&str> = csv.lines().collect();
         assert_eq!(lines.len(), 3);

@@ -31,10 +31,11 @@ pub mod take;
 pub mod textgrid;
 pub mod vectors;
 
-pub use style::Emotion;
-pub use take::{generate, Take, Word};
+pub use style::{Emotion, Style};
+pub use take::{generate, Take};
+pub use textgrid::Word;
 
-use layout::{Existing, TakeName, CORPUS_JSON, GENERATOR, INFO_CSV, TAKE_EXTENSIONS, VECTORS_VEC};
+use layout::{CorpusTake, Existing, CORPUS_JSON, GENERATOR, INFO_CSV, TAKE_EXTENSIONS, VECTORS_VEC};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -77,7 +78,7 @@ impl CorpusConfig {
 
     fn check(&self) -> Result<(), Error> {
         let bad = |m: String| Err(Error::Config(m));
-        if self.takes_per_emotion == 0 || self.takes_per_emotion > 999 / Emotion::ALL.len() {
+        if self.takes_per_emotion == 0 || self.takes_per_emotion > 999 / Emotion::TAKE_ORDER.len() {
             return bad(format!("takes per emotion must be 1..=166, not {}", self.takes_per_emotion));
         }
         if !(self.take_seconds >= 5.0 && self.take_seconds <= Self::MAX_TAKE_SECONDS) {
@@ -90,23 +91,23 @@ impl CorpusConfig {
     }
 
     /// The emotion whose prosody take `name` is spoken in.
-    fn voice(&self, name: &TakeName) -> Emotion {
-        let gesture = Emotion::from_name(name.style).expect("take names use the emotions' names");
+    fn voice(&self, take: &CorpusTake) -> Emotion {
         if !self.independent_voices {
-            return gesture;
+            return take.emotion;
         }
-        Emotion::ALL[rng::Rng::new(self.seed, VOICE_STREAM + name.number as u64).index(Emotion::ALL.len())]
+        let mut rng = rng::Rng::new(self.seed, VOICE_STREAM + take.number as u64);
+        Emotion::TAKE_ORDER[rng.index(Emotion::TAKE_ORDER.len())]
     }
 
-    /// The names of every take, in file order.
-    pub fn take_names(&self) -> Vec<TakeName> {
+    /// Every take, in file order.
+    pub fn takes(&self) -> Vec<CorpusTake> {
         let n = self.takes_per_emotion;
-        let styles = Emotion::ALL.iter().flat_map(|e| (0..n).map(move |k| (e, k)));
+        let styles = Emotion::TAKE_ORDER.into_iter().flat_map(|e| (0..n).map(move |k| (e, k)));
         styles
             .enumerate()
-            .map(|(i, (e, k))| TakeName {
+            .map(|(i, (emotion, k))| CorpusTake {
                 number: i + 1,
-                style: e.name(),
+                emotion,
                 index: k,
                 validation: n >= 2 && k == n - 1,
             })
@@ -201,7 +202,7 @@ pub fn write(
         Existing::Other { entries } => return Err(Error::NotACorpus { path: out_dir.into(), entries }),
     };
     std::fs::create_dir_all(out_dir).map_err(io)?;
-    let names = config.take_names();
+    let names = config.takes();
     progress.set_length(names.len() as u64);
     let takes = names
         .par_iter()
@@ -211,13 +212,14 @@ pub fn write(
             record
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let stems: Vec<String> = names.iter().map(TakeName::stem).collect();
+    let stems: Vec<String> = names.iter().map(|t| t.name().stem).collect();
     remove_stale(out_dir, &stale, &stems)?;
     fileio::write_atomic(
         &out_dir.join(VECTORS_VEC),
         vectors::vec_text(config.seed, config.vector_dim).as_bytes(),
     )?;
-    let rows: Vec<(TakeName, f64)> = names.iter().cloned().zip(takes.iter().map(|t| t.duration_s)).collect();
+    let rows: Vec<(CorpusTake, f64)> =
+        names.iter().cloned().zip(takes.iter().map(|t| t.duration_s)).collect();
     fileio::write_atomic(&out_dir.join(INFO_CSV), layout::info_csv(&rows).as_bytes())?;
     let manifest = manifest(config, &takes);
     let json = serde_json::to_string_pretty(&manifest).expect("the manifest is plain data");
@@ -234,9 +236,8 @@ pub fn write(
 }
 
 /// Generates one take, writes its three files and returns its ground truth.
-fn write_take(out_dir: &Path, name: &TakeName, config: &CorpusConfig) -> Result<TakeRecord, Error> {
-    let stem = name.stem();
-    let emotion = Emotion::from_name(name.style).expect("take names use the emotions' names");
+fn write_take(out_dir: &Path, name: &CorpusTake, config: &CorpusConfig) -> Result<TakeRecord, Error> {
+    let (stem, emotion) = (name.name().stem, name.emotion);
     let voice = config.voice(name);
     let take = take::generate_voiced(emotion, voice, config.seed, name.index as u64, config.take_seconds)
         .map_err(|source| Error::Motion { name: stem.clone(), source })?;
@@ -278,7 +279,7 @@ fn manifest<'a>(config: &'a CorpusConfig, takes: &'a [TakeRecord]) -> Manifest<'
         sample_rate_hz: prosody::SAMPLE_RATE_HZ,
         fps: gesture::FPS,
         vectors: VECTORS_VEC,
-        styles: Emotion::ALL
+        styles: Emotion::TAKE_ORDER
             .iter()
             .map(|e| StyleRecord { emotion: e.name(), prosody: e.prosody(), gesture: e.gesture() })
             .collect(),

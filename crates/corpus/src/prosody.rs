@@ -186,7 +186,7 @@ fn syllable(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::style::Emotion;
+    use crate::style::{Emotion, Style};
 
     #[test]
     fn phrases_fill_the_take_and_start_on_a_beat() {

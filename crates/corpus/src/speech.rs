@@ -181,7 +181,7 @@ pub fn wav_bytes(samples: &[f32]) -> Result<Vec<u8>, hound::Error> {
 mod tests {
     use super::*;
     use crate::prosody::{plan, to_seconds};
-    use crate::style::Emotion;
+    use crate::style::{Emotion, Style};
 
     /// Fraction of `truth` times with a detected time within `tol_s`.
     fn recall(truth: &[f64], detected: &[f64], tol_s: f64) -> f64 {
@@ -213,7 +213,7 @@ mod tests {
 
     #[test]
     fn stressed_syllables_are_detected_onsets() {
-        for e in Emotion::ALL {
+        for e in Emotion::TAKE_ORDER {
             let prosody = e.prosody();
             let mut rng = Rng::new(11, e as u64);
             let u = plan(20.0, &prosody, &mut rng);

@@ -5,41 +5,17 @@
 
 use serde::Serialize;
 
-/// The six ZeroEGGS styles DiffuseStyleGesture/OHGesture condition on (`model::EMOTIONS` names).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
-pub enum Emotion {
-    Neutral,
-    Sad,
-    Happy,
-    Relaxed,
-    Old,
-    Angry,
+pub use takes::Emotion;
+
+/// What the corpus makes of an emotion: how it speaks and how it moves.
+pub trait Style {
+    fn prosody(self) -> Prosody;
+    fn gesture(self) -> GestureStyle;
 }
 
-impl Emotion {
-    /// In ZeroEGGS take order (001–005 Neutral, 006–010 Sad, …), the order takes are numbered in.
-    pub const ALL: [Emotion; 6] =
-        [Emotion::Neutral, Emotion::Sad, Emotion::Happy, Emotion::Relaxed, Emotion::Old, Emotion::Angry];
-
-    /// The style name as in ZeroEGGS file names and `model::EMOTIONS`, e.g. `"Happy"`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Emotion::Neutral => "Neutral",
-            Emotion::Sad => "Sad",
-            Emotion::Happy => "Happy",
-            Emotion::Relaxed => "Relaxed",
-            Emotion::Old => "Old",
-            Emotion::Angry => "Angry",
-        }
-    }
-
-    /// The emotion called `name` (case-insensitive).
-    pub fn from_name(name: &str) -> Option<Emotion> {
-        Emotion::ALL.into_iter().find(|e| e.name().eq_ignore_ascii_case(name))
-    }
-
+impl Style for Emotion {
     /// How this emotion speaks.
-    pub fn prosody(self) -> Prosody {
+    fn prosody(self) -> Prosody {
         use Emotion::*;
         let (f0_hz, accent_rise, tempo, gain, stress_gain, attack_s, pause) = match self {
             Neutral => (180.0, 0.25, 1.0, 0.45, 2.2, 0.008, (0.55, 0.85)),
@@ -65,7 +41,7 @@ impl Emotion {
     }
 
     /// How this emotion moves.
-    pub fn gesture(self) -> GestureStyle {
+    fn gesture(self) -> GestureStyle {
         use Emotion::*;
         // Columns: stroke size, sharpness, spine pitch, head pitch, head roll, shoulder raise,
         // elbow flex, arm abduction, arm forward, nod, sway period, sway size, bounce, finger curl.
@@ -162,17 +138,6 @@ pub struct GestureStyle {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn names_are_the_models_emotions() {
-        let mut ours: Vec<&str> = Emotion::ALL.iter().map(|e| e.name()).collect();
-        let mut model: Vec<&str> = model::EMOTIONS.to_vec();
-        ours.sort();
-        model.sort();
-        assert_eq!(ours, model);
-        assert_eq!(Emotion::from_name("angry"), Some(Emotion::Angry));
-        assert_eq!(Emotion::from_name("Bored"), None);
-    }
 
     #[test]
     fn emotions_differ_in_prosody_and_posture() {

@@ -5,18 +5,10 @@ use crate::prosody::{self, to_seconds, Utterance};
 use crate::rng::Rng;
 use crate::skeleton::skeleton;
 use crate::speech;
-use crate::style::Emotion;
+use crate::style::{Emotion, Style};
+use crate::textgrid::Word;
 use motion::{Bvh, BvhError};
-use serde::Serialize;
 use std::path::Path;
-
-/// A word of the transcript with its span, seconds.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Word {
-    pub word: String,
-    pub start_s: f64,
-    pub end_s: f64,
-}
 
 /// A generated take.
 #[derive(Debug, Clone)]
@@ -123,7 +115,7 @@ mod tests {
     #[test]
     fn gestures_beat_with_their_own_speech() {
         let mut gain = 0.0;
-        for e in Emotion::ALL {
+        for e in Emotion::TAKE_ORDER {
             let take = generate(e, 1, 0, 20.0).unwrap();
             let (own, shifted) = (bc(&take, 0.0), bc(&take, 1.3));
             eprintln!("{e:?}: BC own {own:.3}, shifted by 1.3 s {shifted:.3}");
@@ -209,16 +201,21 @@ mod tests {
     #[test]
     fn emotions_are_told_apart_by_motion_alone() {
         let train: Vec<Vec<f64>> =
-            Emotion::ALL.iter().map(|&e| descriptor(&generate(e, 7, 0, 10.0).unwrap())).collect();
-        for &e in &Emotion::ALL {
+            Emotion::TAKE_ORDER.iter().map(|&e| descriptor(&generate(e, 7, 0, 10.0).unwrap())).collect();
+        for &e in &Emotion::TAKE_ORDER {
             let d = descriptor(&generate(e, 7, 1, 10.0).unwrap());
             let dist = |c: &Vec<f64>| c.iter().zip(&d).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
             let nearest = (0..6).min_by(|&a, &b| dist(&train[a]).total_cmp(&dist(&train[b]))).unwrap();
-            assert_eq!(Emotion::ALL[nearest], e, "a {e:?} take looks like {:?}", Emotion::ALL[nearest]);
+            assert_eq!(
+                Emotion::TAKE_ORDER[nearest],
+                e,
+                "a {e:?} take looks like {:?}",
+                Emotion::TAKE_ORDER[nearest]
+            );
         }
         // Posture: sad and old heads are lower and further forward than happy ones; relaxed leans back.
         let head = |e: Emotion| {
-            let d = &train[Emotion::ALL.iter().position(|&x| x == e).unwrap()];
+            let d = &train[Emotion::TAKE_ORDER.iter().position(|&x| x == e).unwrap()];
             (d[1], d[2])
         };
         assert!(head(Emotion::Sad).1 > head(Emotion::Happy).1 + 5.0);

@@ -2,8 +2,16 @@
 //! IntervalTier "words" covering the whole take, silences as empty intervals. Times are written in
 //! shortest round-trip form, so a reader gets back exactly the values given.
 
-use crate::take::Word;
+use serde::Serialize;
 use std::fmt::Write;
+
+/// A word of the transcript with its span, seconds.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Word {
+    pub word: String,
+    pub start_s: f64,
+    pub end_s: f64,
+}
 
 /// The TextGrid text of `words` (sorted, non-overlapping) in a take of `duration_s` seconds.
 pub fn textgrid(words: &[Word], duration_s: f64) -> String {

@@ -93,7 +93,7 @@ fn the_evaluation_classifier_tells_the_six_emotions_apart() {
         Take::from_bvh(&take.motion).unwrap().select(&ZEGGS_UPPER_BODY).unwrap()
     };
     let (mut train, mut labels) = (Vec::new(), Vec::new());
-    for e in corpus::Emotion::ALL {
+    for e in corpus::Emotion::TAKE_ORDER {
         for index in 0..2 {
             train.push(upper(e, index));
             labels.push(Some(e.name().to_string()));
@@ -104,7 +104,7 @@ fn the_evaluation_classifier_tells_the_six_emotions_apart() {
     let ex = Extractor::train(&refs, &labels, joints, WindowSpec::GENEA_30, 16).unwrap();
     let classifier = ex.classifier.as_ref().unwrap();
     let (mut hits, mut windows) = (0, 0);
-    for e in corpus::Emotion::ALL {
+    for e in corpus::Emotion::TAKE_ORDER {
         let z = ex.encode(&upper(e, 2)).unwrap();
         let right = z.chunks_exact(ex.latent()).filter(|z| classifier.predict(z) == e.name()).count();
         eprintln!("{e:?}: {right} of {} windows", z.len() / ex.latent());

@@ -79,6 +79,7 @@ mod tests {
     use super::*;
 
     #[test]
+    #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
     fn reads_the_zeroeggs_info_csv() {
         let Some(path) = fileio::fixture("zeggs/zeggs_info.csv") else { return };
         let flags = ValidationFlags::read(&path).unwrap();

@@ -19,6 +19,7 @@ use crate::styles::StyleMap;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+pub use takes::TakeName;
 
 /// Transcript extensions searched, in order of preference (lower case).
 pub const TRANSCRIPT_EXTENSIONS: [&str; 7] = ["textgrid", "csv", "tsv", "json", "srt", "vtt", "lab"];
@@ -44,37 +45,6 @@ impl Split {
 
     pub(crate) fn index(self) -> usize {
         self as usize
-    }
-}
-
-/// The parts of a ZeroEGGS take name.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct TakeName {
-    /// The file stem, `015_Happy_4_mirror_x_1_0`.
-    pub stem: String,
-    /// Without the speed suffix, `015_Happy_4_mirror` (the `info.csv` key).
-    pub base: String,
-    /// `Happy`.
-    pub style: String,
-    pub mirror: bool,
-}
-
-impl TakeName {
-    /// `None` when the stem has no `_`-separated style field.
-    pub fn parse(stem: &str) -> Option<TakeName> {
-        let style = stem.split('_').nth(1).filter(|s| !s.is_empty())?;
-        let base = stem.rfind("_x_").map_or(stem, |i| &stem[..i]);
-        Some(TakeName {
-            stem: stem.into(),
-            base: base.into(),
-            style: style.into(),
-            mirror: base.ends_with("_mirror"),
-        })
-    }
-
-    /// The stem of the un-mirrored take (`015_Happy_4_x_1_0`), for a mirrored one.
-    pub fn unmirrored_stem(&self) -> Option<String> {
-        self.mirror.then(|| self.stem.replacen("_mirror", "", 1))
     }
 }
 
@@ -216,18 +186,6 @@ mod tests {
     use super::*;
 
     #[test]
-    fn names_parse_as_the_peers_split_them() {
-        let n = TakeName::parse("015_Happy_4_mirror_x_1_0").unwrap();
-        assert_eq!((n.base.as_str(), n.style.as_str(), n.mirror), ("015_Happy_4_mirror", "Happy", true));
-        assert_eq!(n.unmirrored_stem().as_deref(), Some("015_Happy_4_x_1_0"));
-        let n = TakeName::parse("001_Neutral_0_x_0_9").unwrap();
-        assert_eq!((n.base.as_str(), n.mirror, n.unmirrored_stem()), ("001_Neutral_0", false, None));
-        assert_eq!(TakeName::parse("067_Speech_2").unwrap().base, "067_Speech_2");
-        assert_eq!(TakeName::parse("take"), None);
-        assert_eq!(TakeName::parse("take_"), None);
-    }
-
-    #[test]
     fn scanning_finds_speech_transcripts_styles_and_splits() {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
@@ -281,15 +239,5 @@ mod tests {
             scan(&d.join("nope"), &StyleMap::default(), &flags, d),
             Err(Error::NoFolder { .. })
         ));
-    }
-
-    proptest::proptest! {
-        #[test]
-        fn any_stem_parses_consistently(stem in "[A-Za-z0-9_]{0,30}") {
-            if let Some(n) = TakeName::parse(&stem) {
-                proptest::prop_assert_eq!(stem.split('_').nth(1), Some(n.style.as_str()));
-                proptest::prop_assert!(stem.starts_with(&n.base));
-            }
-        }
     }
 }

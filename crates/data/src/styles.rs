@@ -40,7 +40,7 @@ impl StyleMap {
 
 /// Index of an emotion name in [`EMOTIONS`] (case-insensitive).
 pub fn emotion_index(name: &str) -> Option<usize> {
-    EMOTIONS.iter().position(|e| e.eq_ignore_ascii_case(name))
+    takes::Emotion::from_name(name).map(takes::Emotion::index)
 }
 
 #[cfg(test)]

@@ -296,6 +296,7 @@ fn broken_datasets_and_inputs_give_clear_errors() {
 
 /// The real ZeroEGGS take (30 fps BVH, 16 kHz speech), cropped to 6 s and renamed to an emotion style.
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn a_cropped_real_take() {
     let Some(bvh_path) = fileio::fixture("zeggs/067_Speech_2_x_1_0_30fps_unifiedgesture.bvh") else { return };
     let Some(wav_path) = fileio::fixture("zeggs/067_Speech_2_x_1_0.wav") else { return };

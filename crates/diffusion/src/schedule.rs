@@ -100,7 +100,11 @@ impl Schedule {
     /// The schedule to sample with in `steps` steps: itself for all of them, else respaced.
     pub fn with_steps(&self, steps: usize) -> Result<Self, Error> {
         if steps == 0 || steps > self.len() {
-            return Err(Error::Steps { requested: steps, available: self.len() });
+            return Err(Error::InvalidSetting {
+                name: "steps",
+                value: steps.to_string(),
+                expected: format!("1 to {}, the steps of the schedule", self.len()),
+            });
         }
         Ok(if steps == self.len() {
             self.clone()
@@ -159,6 +163,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
     fn cosine_schedule_matches_golden() {
         let Some(path) = fixture("golden/diffusion_cosine_schedule_T1000.npz") else { return };
         let mut npz = Npz::open(&path).unwrap();
@@ -177,6 +182,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
     fn ddim50_respacing_matches_golden() {
         let Some(path) = fixture("golden/diffusion_ddim50_step.npz") else { return };
         let mut npz = Npz::open(&path).unwrap();
@@ -201,7 +207,8 @@ mod tests {
     #[test]
     fn bad_step_counts_are_errors() {
         let s = Schedule::cosine(1000);
-        assert_eq!(s.with_steps(0).unwrap_err(), Error::Steps { requested: 0, available: 1000 });
-        assert!(s.with_steps(1001).unwrap_err().to_string().contains("--steps 1001"));
+        assert_eq!(s.with_steps(0).unwrap_err().setting(), "steps");
+        let err = s.with_steps(1001).unwrap_err().to_string();
+        assert_eq!(err, "steps 1001: expected 1 to 1000, the steps of the schedule");
     }
 }

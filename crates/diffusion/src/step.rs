@@ -12,18 +12,14 @@ pub enum Sampler {
 impl Sampler {
     pub fn ddim(eta: f64) -> Result<Self, Error> {
         if !(0.0..=1.0).contains(&eta) {
-            return Err(Error::Eta(eta));
+            return Err(Error::InvalidSetting {
+                name: "eta",
+                value: eta.to_string(),
+                expected: "a number from 0 to 1".into(),
+            });
         }
         Ok(Self::Ddim { eta })
     }
-}
-
-/// A network that predicts x̂0 from x_t.
-pub trait Denoiser {
-    type Error;
-    /// Writes x̂0 for `x_t` into `x0`. `t_model` is the step of the schedule the network was trained on
-    /// (0..1000 for the published checkpoints), already mapped through a respaced schedule.
-    fn predict_x0(&mut self, x_t: &[f32], t_model: usize, x0: &mut [f32]) -> Result<(), Self::Error>;
 }
 
 /// Classifier-free guidance as the paper writes it: x̂0 = γ·G(c) + (1 − γ)·G(c∅), written into `cond`.
@@ -60,34 +56,85 @@ pub fn ddim_step(s: &Schedule, t: usize, eta: f64, x_t: &[f32], x0: &[f32], nois
     }
 }
 
-/// Runs the reverse process over every step of `schedule` from x_T ~ N(0, I) and returns x_0, or the
-/// denoiser's first error. `len` is the number of elements of one sample; `on_step` is called after
-/// each step with the number of steps done (for a progress bar). Buffers are allocated once.
-pub fn sample<D: Denoiser>(
-    schedule: &Schedule,
+/// The reverse process over every step of a schedule, one step at a time: it gives the step to
+/// take and x_t, the caller runs its network and hands back x̂0, so the caller owns the loop:
+///
+/// ```
+/// # use diffusion::{GaussianNoise, Reverse, Sampler, Schedule};
+/// # let schedule = Schedule::cosine(1000).with_steps(10).unwrap();
+/// # let mut rng = GaussianNoise::new(1);
+/// let mut reverse = Reverse::new(&schedule, Sampler::Ddpm, 8, &mut rng);
+/// let mut x0 = vec![0f32; 8];
+/// while let Some(t_model) = reverse.timestep() {
+///     // x̂0 of the network at `t_model` for `reverse.x_t()`; here it shrinks x_t.
+///     x0.iter_mut().zip(reverse.x_t()).for_each(|(o, x)| *o = 0.5 * x);
+///     reverse.step(&x0, &mut rng);
+/// }
+/// let x_0: Vec<f32> = reverse.into_sample();
+/// ```
+///
+/// x_T and each step's noise are drawn from the caller's `rng` in the order the peers' sampler draws
+/// them (none at the last step, none for deterministic DDIM). Buffers are allocated once.
+pub struct Reverse<'s> {
+    schedule: &'s Schedule,
     sampler: Sampler,
-    len: usize,
-    rng: &mut GaussianNoise,
-    denoiser: &mut D,
-    mut on_step: impl FnMut(usize),
-) -> Result<Vec<f32>, D::Error> {
-    let mut x = vec![0f32; len];
-    rng.fill(&mut x);
-    let (mut x0, mut noise, mut next) = (vec![0f32; len], vec![0f32; len], vec![0f32; len]);
-    for (done, t) in (0..schedule.len()).rev().enumerate() {
-        denoiser.predict_x0(&x, schedule.timestep_map[t], &mut x0)?;
-        let needs_noise = t > 0 && !matches!(sampler, Sampler::Ddim { eta } if eta == 0.0);
-        if needs_noise {
-            rng.fill(&mut noise);
-        }
-        match sampler {
-            Sampler::Ddpm => ddpm_step(schedule, t, &x, &x0, &noise, &mut next),
-            Sampler::Ddim { eta } => ddim_step(schedule, t, eta, &x, &x0, &noise, &mut next),
-        }
-        std::mem::swap(&mut x, &mut next);
-        on_step(done + 1);
+    /// Steps of the schedule not taken yet; the next one is step `left − 1`.
+    left: usize,
+    x: Vec<f32>,
+    noise: Vec<f32>,
+    next: Vec<f32>,
+}
+
+impl<'s> Reverse<'s> {
+    /// Starts from x_T ~ N(0, I) of `len` elements (one sample, any layout).
+    pub fn new(schedule: &'s Schedule, sampler: Sampler, len: usize, rng: &mut GaussianNoise) -> Self {
+        let mut x = vec![0f32; len];
+        rng.fill(&mut x);
+        Self { schedule, sampler, left: schedule.len(), x, noise: vec![0f32; len], next: vec![0f32; len] }
     }
-    Ok(x)
+
+    /// The model step of the next reverse step (the step of the schedule the network was trained on,
+    /// 0..1000 for the published checkpoints, mapped through a respaced schedule), or `None` when
+    /// every step has been taken.
+    pub fn timestep(&self) -> Option<usize> {
+        self.left.checked_sub(1).map(|t| self.schedule.timestep_map[t])
+    }
+
+    /// The current sample x_t.
+    pub fn x_t(&self) -> &[f32] {
+        &self.x
+    }
+
+    /// Steps taken so far.
+    pub fn steps_done(&self) -> usize {
+        self.schedule.len() - self.left
+    }
+
+    /// Takes the next step with the network's `x0` for [`Reverse::x_t`].
+    ///
+    /// # Panics
+    /// When every step has been taken, or `x0` is not as long as the sample.
+    pub fn step(&mut self, x0: &[f32], rng: &mut GaussianNoise) {
+        let t = self.left.checked_sub(1).expect("a step after the last");
+        assert_eq!(x0.len(), self.x.len(), "x̂0 of another length than the sample");
+        let needs_noise = t > 0 && !matches!(self.sampler, Sampler::Ddim { eta } if eta == 0.0);
+        if needs_noise {
+            rng.fill(&mut self.noise);
+        }
+        match self.sampler {
+            Sampler::Ddpm => ddpm_step(self.schedule, t, &self.x, x0, &self.noise, &mut self.next),
+            Sampler::Ddim { eta } => {
+                ddim_step(self.schedule, t, eta, &self.x, x0, &self.noise, &mut self.next)
+            }
+        }
+        std::mem::swap(&mut self.x, &mut self.next);
+        self.left = t;
+    }
+
+    /// x_0, once every step has been taken (x_t of the steps taken so far otherwise).
+    pub fn into_sample(self) -> Vec<f32> {
+        self.x
+    }
 }
 
 #[cfg(test)]
@@ -106,6 +153,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
     fn ddpm_step_matches_golden() {
         let Some(path) = fixture("golden/diffusion_p_sample_T1000.npz") else { return };
         let mut npz = Npz::open(&path).unwrap();
@@ -127,6 +175,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
     fn ddim_step_matches_golden_for_both_etas() {
         let Some(path) = fixture("golden/diffusion_ddim50_step.npz") else { return };
         let mut npz = Npz::open(&path).unwrap();
@@ -152,15 +201,22 @@ mod tests {
         }
     }
 
-    /// A denoiser that always predicts the same x̂0: the reverse process must end there.
-    struct Constant(Vec<f32>, Vec<usize>);
-    impl Denoiser for Constant {
-        type Error = std::convert::Infallible;
-        fn predict_x0(&mut self, _x_t: &[f32], t: usize, x0: &mut [f32]) -> Result<(), Self::Error> {
-            self.1.push(t);
-            x0.copy_from_slice(&self.0);
-            Ok(())
+    /// The caller's loop: `x0_of(x_t, t_model, x0)` stands for the network.
+    fn sample(
+        s: &Schedule,
+        sampler: Sampler,
+        len: usize,
+        rng: &mut GaussianNoise,
+        mut x0_of: impl FnMut(&[f32], usize, &mut [f32]),
+    ) -> Vec<f32> {
+        let mut reverse = Reverse::new(s, sampler, len, rng);
+        let mut x0 = vec![0f32; len];
+        while let Some(t_model) = reverse.timestep() {
+            x0_of(reverse.x_t(), t_model, &mut x0);
+            reverse.step(&x0, rng);
         }
+        assert_eq!(reverse.steps_done(), s.len());
+        reverse.into_sample()
     }
 
     #[test]
@@ -171,33 +227,29 @@ mod tests {
             [(1000, Sampler::Ddpm), (50, Sampler::ddim(0.0).unwrap()), (20, Sampler::Ddpm)]
         {
             let s = full.with_steps(steps).unwrap();
-            let mut model = Constant(target.clone(), vec![]);
-            let mut calls = 0;
-            let out =
-                sample(&s, sampler, 32, &mut GaussianNoise::new(1), &mut model, |_| calls += 1).unwrap();
-            assert_eq!(calls, steps);
-            assert_eq!(model.1.first(), s.timestep_map.last());
-            assert_eq!(model.1.last(), Some(&0));
+            // A network that always predicts the same x̂0: the reverse process must end there.
+            let mut called = vec![];
+            let out = sample(&s, sampler, 32, &mut GaussianNoise::new(1), |_, t, x0| {
+                called.push(t);
+                x0.copy_from_slice(&target);
+            });
+            assert_eq!(called.len(), steps);
+            assert_eq!(called.first(), s.timestep_map.last());
+            assert_eq!(called.last(), Some(&0));
             assert!(max_abs_diff(&out, &target) < 1e-5, "{sampler:?} x{steps}");
         }
     }
 
-    /// A denoiser whose x̂0 follows x_t, so the noise drawn along the way reaches the result.
-    struct Shrink;
-    impl Denoiser for Shrink {
-        type Error = std::convert::Infallible;
-        fn predict_x0(&mut self, x_t: &[f32], _t: usize, x0: &mut [f32]) -> Result<(), Self::Error> {
-            x0.iter_mut().zip(x_t).for_each(|(o, x)| *o = 0.5 * x);
-            Ok(())
-        }
+    /// A network whose x̂0 follows x_t, so the noise drawn along the way reaches the result.
+    fn shrink(x_t: &[f32], _t: usize, x0: &mut [f32]) {
+        x0.iter_mut().zip(x_t).for_each(|(o, x)| *o = 0.5 * x);
     }
 
     #[test]
     fn one_seed_repeats_two_seeds_differ() {
         let s = Schedule::cosine(1000).with_steps(10).unwrap();
         for sampler in [Sampler::Ddpm, Sampler::ddim(0.0).unwrap(), Sampler::ddim(1.0).unwrap()] {
-            let run =
-                |seed| sample(&s, sampler, 8, &mut GaussianNoise::new(seed), &mut Shrink, |_| {}).unwrap();
+            let run = |seed| sample(&s, sampler, 8, &mut GaussianNoise::new(seed), shrink);
             assert_eq!(run(3), run(3), "{sampler:?}");
             assert_ne!(run(3), run(4), "{sampler:?}");
         }

@@ -8,15 +8,12 @@
 use crate::positions::Positions;
 use crate::{Error, Result};
 use std::collections::BTreeMap;
+use takes::Emotion;
 
-/// The six styles of DiffuseStyleGesture's one-hot, in the order of the papers' MSE table.
-pub const EMOTIONS: [&str; 6] = ["Neutral", "Sad", "Happy", "Relaxed", "Old", "Angry"];
-
-/// The emotion of a ZeroEGGS-style file stem (`001_Neutral_0_x_1_0` → `Neutral`): the first `_`-separated
-/// token that names one of [`EMOTIONS`] (case-insensitive).
+/// The emotion of a ZeroEGGS-style file stem (`001_Neutral_0_x_1_0` → `Neutral`), by
+/// [`Emotion::in_name`].
 pub fn emotion_of_name(stem: &str) -> Option<&'static str> {
-    stem.split(['_', '-', '.', ' '])
-        .find_map(|tok| EMOTIONS.iter().copied().find(|e| e.eq_ignore_ascii_case(tok)))
+    Emotion::in_name(stem).map(Emotion::name)
 }
 
 /// Mean squared position difference over the common frames of two takes with the same joints.
@@ -47,9 +44,10 @@ impl PerEmotion {
         self.values.entry(emotion.to_string()).or_default().push(value);
     }
 
-    /// `(emotion, mean, takes)`, in [`EMOTIONS`] order first, then any other label alphabetically.
+    /// `(emotion, mean, takes)`, the six in [`Emotion::TAKE_ORDER`] (the papers' tables) first, then
+    /// any other label alphabetically.
     pub fn means(&self) -> Vec<(String, f64, usize)> {
-        let rank = |e: &str| EMOTIONS.iter().position(|x| *x == e).unwrap_or(EMOTIONS.len());
+        let rank = |e: &str| Emotion::from_name(e).map_or(Emotion::TAKE_ORDER.len(), Emotion::take_rank);
         let mut out: Vec<(String, f64, usize)> = self
             .values
             .iter()

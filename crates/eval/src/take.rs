@@ -3,7 +3,23 @@
 
 use crate::positions::Positions;
 use crate::{Error, Result};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// The `.bvh` files of a folder by stem, sorted.
+pub fn bvh_files(dir: &Path) -> Result<Vec<(String, PathBuf)>> {
+    let entries = std::fs::read_dir(dir).map_err(|source| Error::Io { path: dir.to_path_buf(), source })?;
+    let mut out = Vec::new();
+    for entry in entries {
+        let path = entry.map_err(|source| Error::Io { path: dir.to_path_buf(), source })?.path();
+        if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")) {
+            if let Some(stem) = path.file_stem().and_then(|s| s.to_str()) {
+                out.push((stem.to_string(), path.clone()));
+            }
+        }
+    }
+    out.sort();
+    Ok(out)
+}
 
 /// A motion take: world joint positions (file units, cm for ZeroEGGS) with the joint names.
 #[derive(Debug, Clone)]

@@ -8,6 +8,7 @@ const BVH: &str = "zeggs/067_Speech_2_x_1_0_30fps_unifiedgesture.bvh";
 const WAV: &str = "zeggs/067_Speech_2_x_1_0.wav";
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn fk_positions_onsets_and_score_match_golden() {
     let (Some(golden), Some(bvh), Some(wav)) =
         (fileio::fixture("golden/beat_consistency.npz"), fileio::fixture(BVH), fileio::fixture(WAV))

@@ -10,6 +10,7 @@ fn stored_positions(npz: &mut fileio::Npz) -> Positions {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn full_and_crop_variants_match_golden() {
     let Some(path) = fileio::fixture("golden/beat_consistency.npz") else { return };
     let mut npz = fileio::Npz::open(&path).unwrap();

@@ -10,6 +10,7 @@ fn rel(a: f64, b: f64) -> f64 {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn golden_frechet_cases() {
     let Some(path) = fileio::fixture("golden/fgd_frechet.npz") else { return };
     let mut npz = fileio::Npz::open(&path).unwrap();

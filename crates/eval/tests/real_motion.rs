@@ -53,6 +53,7 @@ fn latent_fgd(ex: &Extractor, a: &Positions, b: &Positions) -> f64 {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn fgd_detects_time_shift_and_frozen_joint() {
     let Some(path) = fileio::fixture(BVH) else { return };
     let (reference, frozen_take) = reference_and_frozen(&path);
@@ -78,6 +79,7 @@ fn fgd_detects_time_shift_and_frozen_joint() {
 /// clearly, and its latent FGD is ~0 against the take itself and clearly larger against the time-shifted
 /// and the frozen-elbow copies.
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn autoencoder_learns_real_motion_and_its_fgd_separates_copies() {
     let Some(path) = fileio::fixture(BVH) else { return };
     let (reference, frozen) = reference_and_frozen(&path);
@@ -114,6 +116,7 @@ fn autoencoder_learns_real_motion_and_its_fgd_separates_copies() {
 const EPOCHS: usize = 60;
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn beat_consistency_prefers_the_takes_own_speech() {
     let (Some(bvh), Some(own), Some(other)) = (
         fileio::fixture(BVH),

@@ -411,6 +411,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
     fn golden_npz_members_read() {
         let Some(path) = crate::fixture("golden/diffusion_cosine_schedule_T1000.npz") else { return };
         let mut npz = Npz::open(&path).unwrap();

@@ -1,14 +1,25 @@
-/// A bad `--emotion` value.
+/// A bad emotion setting; the message starts with the setting's name ([`EmotionError::setting`]).
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum EmotionError {
-    #[error("--emotion '{given}': unknown emotion '{name}'; this checkpoint knows {known}")]
+    #[error("emotion '{given}': unknown emotion '{name}'; this checkpoint knows {known}")]
     Unknown { given: String, name: String, known: String },
-    #[error("--emotion '{given}': '{part}' is not NAME or NAME=WEIGHT with a finite number")]
+    #[error("emotion '{given}': '{part}' is not NAME or NAME=WEIGHT with a finite number")]
     Syntax { given: String, part: String },
-    #[error("--emotion '{given}': '{name}' is given twice")]
+    #[error("emotion '{given}': '{name}' is given twice")]
     Repeated { given: String, name: String },
-    #[error("--intensity {0}: must be a finite number")]
+    #[error("intensity {0}: expected a finite number")]
     Intensity(f32),
+}
+
+impl EmotionError {
+    /// The setting at fault, `emotion` or `intensity`, spelt as the command line's flags and the
+    /// service's fields spell it.
+    pub fn setting(&self) -> &'static str {
+        match self {
+            EmotionError::Intensity(_) => "intensity",
+            _ => "emotion",
+        }
+    }
 }
 
 /// Emotion weights for `spec`, in the order of `names` (the checkpoint's emotions), times `intensity`.

@@ -10,13 +10,23 @@
 //! The samples and features no longer needed are dropped, so a stream's memory and each window's
 //! encoding cost do not grow with its length.
 
-use crate::pipeline::SpeechEncoder;
-use crate::{Error, SPEECH_RATE_HZ};
+use crate::Error;
 use audio::acoustic::{AcousticEncoder, WINDOW_SAMPLES};
 use audio::wavlm::encode::{
     Layer, CONTEXT_SAMPLES, NEW_SAMPLES, WINDOW_FRAMES, WINDOW_SAMPLES as WAVLM_SAMPLES,
 };
 use audio::wavlm::WavLm;
+
+/// Sample rate of the speech the encoders take, in Hz.
+pub const SPEECH_RATE_HZ: u32 = 16_000;
+
+/// How the checkpoint hears speech (its `config.toml` `audio.encoder`).
+pub enum SpeechEncoder {
+    /// The 57-d acoustic features of `audio::acoustic`.
+    Acoustic,
+    /// WavLM's last layer, interpolated to the motion rate (the peers' features).
+    WavLm(Box<WavLm>),
+}
 
 /// The encoder a feed runs.
 enum Encoder<'g> {

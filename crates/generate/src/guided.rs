@@ -1,7 +1,7 @@
 use crate::{Options, Unconditional};
 
-/// The denoiser of one window with its conditions, as the sampler sees it. With guidance γ ≠ 1 the
-/// conditional and unconditional passes run as one batch of two and are blended with `diffusion::guide`.
+/// The network on one window's conditions: x̂0 from x_t. With guidance γ ≠ 1 the conditional and
+/// unconditional passes run as one batch of two and are blended with `diffusion::guide`.
 pub struct Guided<'a> {
     net: &'a dyn model::Predictor,
     workspace: model::Workspace,
@@ -71,10 +71,9 @@ impl<'a> Guided<'a> {
     }
 }
 
-impl diffusion::Denoiser for Guided<'_> {
-    type Error = model::Error;
-
-    fn predict_x0(&mut self, x_t: &[f32], t_model: usize, x0: &mut [f32]) -> Result<(), model::Error> {
+impl Guided<'_> {
+    /// Writes x̂0 for `x_t` `(features, 1, frames)` at model step `t_model` into `x0`.
+    pub fn predict_x0(&mut self, x_t: &[f32], t_model: usize, x0: &mut [f32]) -> Result<(), model::Error> {
         let n = x_t.len();
         for b in 0..self.batch {
             self.x[b * n..(b + 1) * n].copy_from_slice(x_t);

@@ -18,9 +18,8 @@ mod session;
 mod stitch;
 
 pub use emotion::{parse_emotion, EmotionError};
-pub use pipeline::{
-    Generated, Generator, OutputOptions, Settings, Speech, SpeechEncoder, Stream, SPEECH_RATE_HZ,
-};
+pub use feed::{SpeechEncoder, SPEECH_RATE_HZ};
+pub use pipeline::{Generated, Generator, OutputOptions, Settings, Speech, Stream};
 pub use plan::WindowPlan;
 pub use session::Session;
 
@@ -95,6 +94,19 @@ pub enum Error {
     StatsFile { path: PathBuf, source: motion::stats::StatsError },
     #[error("the time for this generation ran out")]
     Deadline,
+}
+
+impl Error {
+    /// The setting at fault when the caller gave a bad one (`steps`, `eta`, `emotion`, `intensity`):
+    /// the message then starts with its name, for the command line to show as a flag and the service
+    /// as a field.
+    pub fn setting(&self) -> Option<&'static str> {
+        match self {
+            Error::Diffusion(e) => Some(e.setting()),
+            Error::Emotion(e) => Some(e.setting()),
+            _ => None,
+        }
+    }
 }
 
 fn input_error(name: &'static str, message: String) -> Error {

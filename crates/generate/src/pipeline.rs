@@ -6,7 +6,7 @@
 //! the motion rate, [`Generator::generate`] samples normalised motion, [`Generator::to_bvh`] decodes it.
 //! [`Stream`] does the same for speech that arrives in chunks, window by window.
 
-use crate::feed::SpeechFeed;
+use crate::feed::{SpeechEncoder, SpeechFeed, SPEECH_RATE_HZ};
 use crate::{input_error, parse_emotion, Conditions, Error, Options, Progress, Session, Unconditional};
 use audio::wavlm::WavLm;
 use diffusion::Sampler;
@@ -18,17 +18,6 @@ use motion::Bvh;
 use std::path::{Path, PathBuf};
 
 use std::time::Instant;
-
-/// Sample rate of the speech the encoders take, in Hz.
-pub const SPEECH_RATE_HZ: u32 = 16_000;
-
-/// How the checkpoint hears speech (its `config.toml` `audio.encoder`).
-pub enum SpeechEncoder {
-    /// The 57-d acoustic features of `audio::acoustic`.
-    Acoustic,
-    /// WavLM's last layer, interpolated to the motion rate (the peers' features).
-    WavLm(Box<WavLm>),
-}
 
 /// Speech features at the motion rate, `(frames, dim)` row-major.
 #[derive(Debug, Clone, PartialEq)]
@@ -80,6 +69,15 @@ pub struct Settings {
     pub deadline: Option<Instant>,
 }
 
+impl Settings {
+    /// The service's defaults: [`Settings::default`] in 20 steps, to answer within a second or two
+    /// on a CPU.
+    pub fn interactive() -> Self {
+        Self { steps: 20, ..Self::default() }
+    }
+}
+
+/// The defaults of `ohgesture generate` and the demo: DDIM-50, neutral, no guidance, seed 0.
 impl Default for Settings {
     fn default() -> Self {
         Self {
@@ -225,7 +223,7 @@ impl Generator {
             Some(encoder) => Ok(encoder),
             None if self.needs_wavlm() => Err(input_error(
                 "audio",
-                format!("the checkpoint listens through {encoder}: give its weights with --wavlm"),
+                format!("the checkpoint listens through {encoder}, and no WavLM weights were given"),
             )),
             None => Err(input_error(
                 "audio",

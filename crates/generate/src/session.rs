@@ -5,7 +5,7 @@
 use crate::guided::Guided;
 use crate::stitch::{frames_major, Timeline};
 use crate::{input_error, Error, Options, Unconditional};
-use diffusion::{GaussianNoise, Schedule};
+use diffusion::{GaussianNoise, Reverse, Schedule};
 
 /// The sampler state carried from window to window: the noise stream, the stitched timeline and the
 /// seed of the next window.
@@ -57,13 +57,19 @@ impl<'a> Session<'a> {
         &mut self,
         audio: &[f32],
         text: &Option<Vec<f32>>,
-        on_step: impl FnMut(usize),
+        mut on_step: impl FnMut(usize),
     ) -> Result<Vec<f32>, Error> {
         let seed = if self.next == 0 { self.first_seed.as_slice() } else { self.timeline.seed() };
         self.guided.set_window(audio, text, seed);
         let len = self.features * self.window;
-        let window =
-            diffusion::sample(&self.schedule, self.sampler, len, &mut self.rng, &mut self.guided, on_step)?;
+        let mut reverse = Reverse::new(&self.schedule, self.sampler, len, &mut self.rng);
+        let mut x0 = vec![0f32; len];
+        while let Some(t_model) = reverse.timestep() {
+            self.guided.predict_x0(reverse.x_t(), t_model, &mut x0)?;
+            reverse.step(&x0, &mut self.rng);
+            on_step(reverse.steps_done());
+        }
+        let window = reverse.into_sample();
         self.next += 1;
         Ok(self.timeline.push(frames_major(&window, self.features, self.window)))
     }

@@ -156,8 +156,8 @@ pub struct ModelConfig {
     pub text: Text,
 }
 
-/// The published emotion order (PEERS.md §G.15).
-pub const EMOTIONS: [&str; 6] = ["Happy", "Sad", "Neutral", "Old", "Angry", "Relaxed"];
+/// The emotions in the published one-hot order (PEERS.md §G.15), defined in [`takes::Emotion`].
+pub const EMOTIONS: [&str; 6] = takes::NAMES;
 
 impl Default for ModelConfig {
     fn default() -> Self {

@@ -207,6 +207,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
     fn buffers_match_the_golden_state_dict() {
         let Some(pt) = fileio::fixture("golden/dsg_random_init_state_dict.pt") else { return };
         let golden = crate::Checkpoint::load(&pt, None).unwrap();

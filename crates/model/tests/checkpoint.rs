@@ -55,6 +55,7 @@ fn declared_member_sizes_decide_no_allocation() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn a_zip_without_a_pickle_or_a_truncated_file_is_a_format_error() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("empty.pt");
@@ -71,6 +72,7 @@ fn a_zip_without_a_pickle_or_a_truncated_file_is_a_format_error() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn dsg_pt_reads_with_its_shared_storage_and_maps_onto_the_ohgesture_names() {
     let (Some(pt), Some(st), Some(map)) = (
         fixture("golden/dsg_random_init_state_dict.pt"),
@@ -102,6 +104,7 @@ fn dsg_pt_reads_with_its_shared_storage_and_maps_onto_the_ohgesture_names() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn variant_overrides_are_checked_against_the_keys() {
     let (Some(pt), Some(st)) =
         (fixture("golden/dsg_random_init_state_dict.pt"), fixture("golden/ohg_random_init.safetensors"))
@@ -123,6 +126,7 @@ fn variant_overrides_are_checked_against_the_keys() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn shape_mismatches_are_listed() {
     let Some(pt) = fixture("golden/dsg_random_init_state_dict.pt") else { return };
     let dir = tempfile::tempdir().unwrap();

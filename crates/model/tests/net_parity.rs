@@ -55,6 +55,7 @@ fn check(checkpoint: &str, cases: &[(&str, &str, bool)]) {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn dsg_matches_pytorch() {
     check(
         "golden/dsg_random_init_state_dict.pt",
@@ -68,6 +69,7 @@ fn dsg_matches_pytorch() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn ohgesture_compat_matches_pytorch() {
     check(
         "golden/ohg_random_init.safetensors",

@@ -45,6 +45,7 @@ fn check_cases(net: &Denoiser, cases: &[(&Path, &str, Option<&str>)]) {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn dsg_forward_matches_pytorch_from_pt_and_after_convert() {
     let (Some(pt), Some(c1), Some(c2)) = (
         fixture("golden/dsg_random_init_state_dict.pt"),
@@ -65,6 +66,7 @@ fn dsg_forward_matches_pytorch_from_pt_and_after_convert() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn ohgesture_compat_matches_pytorch_per_sample_from_safetensors_and_after_convert() {
     let (Some(st), Some(c1), Some(c2)) = (
         fixture("golden/ohg_random_init.safetensors"),
@@ -90,6 +92,7 @@ fn ohgesture_compat_matches_pytorch_per_sample_from_safetensors_and_after_conver
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn guidance_pair_as_one_batch_equals_two_passes() {
     let (Some(pt), Some(c1)) =
         (fixture("golden/dsg_random_init_state_dict.pt"), fixture("golden/dsg_forward_case1_b1.npz"))
@@ -107,6 +110,7 @@ fn guidance_pair_as_one_batch_equals_two_passes() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn text_changes_the_output_of_text_variants() {
     let (Some(st), Some(c1)) =
         (fixture("golden/ohg_random_init.safetensors"), fixture("golden/ohg_forward_case1_b1.npz"))
@@ -124,6 +128,7 @@ fn text_changes_the_output_of_text_variants() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn attention_over_time_differs_from_per_token_and_reaches_the_past_only_through_time() {
     let (Some(st), Some(c1)) =
         (fixture("golden/ohg_random_init.safetensors"), fixture("golden/ohg_forward_case1_b1.npz"))

@@ -138,6 +138,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
     fn matches_scipy() {
         let Some(path) = fileio::fixture("golden/savgol_15_2_interp.npz") else { return };
         let mut npz = Npz::open(&path).unwrap();
@@ -173,6 +174,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
     fn shorter_than_the_window_uses_the_largest_odd_window() {
         // scipy raises for (10,3) with window 15 (golden meta); we smooth with window 9 instead.
         let Some(path) = fileio::fixture("golden/savgol_15_2_interp.npz") else { return };

@@ -263,6 +263,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
     fn reads_the_dsg_statistics() {
         let Some(mean) = fileio::fixture("zeggs/dsg_zeggs_mean_1141.npz") else { return };
         let stats = Stats::load(&mean).unwrap();
@@ -273,6 +274,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
     fn a_folder_with_one_peer_mean_std_pair_loads() {
         let Some(mean) = fileio::fixture("zeggs/dsg_zeggs_mean_1141.npz") else { return };
         let stats = Stats::load(mean.parent().unwrap()).unwrap();

@@ -159,6 +159,7 @@ mod tests {
     use super::*;
 
     #[test]
+    #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
     fn matches_the_zeroeggs_data_definition() {
         let Some(path) = fileio::fixture("zeggs/zeggs_data_definition_v1.json") else { return };
         let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();

@@ -89,29 +89,34 @@ fn check(golden: &str, bvh_file: &str) {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn fk_zeggs_067() {
     check("golden/fk_zeggs_067.npz", "zeggs/067_Speech_2_x_1_0_30fps_unifiedgesture.bvh");
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn fk_cmu_01_01() {
     check("golden/fk_cmu_01_01.npz", "bvh/cmu_01_01_assimp.bvh");
 }
 
 /// ZXY order; the file has one motion line more than `Frames: 3069` (assimp's), which is left.
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn fk_boxing_toes() {
     check("golden/fk_boxing_toes.npz", "bvh/Boxing_Toes_assimp.bvh");
 }
 
 /// XYZ order; the root OFFSET is replaced by its position channels.
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn fk_pymo_walk() {
     check("golden/fk_pymo_walk.npz", "bvh/pymo_AV_8Walk_Meredith_HVHA_Rep1.bvh");
 }
 
 /// Six channels on every joint, CRLF, exponent floats.
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn fk_geno_bind() {
     check("golden/fk_geno_bind.npz", "zeggs/Geno_bind.bvh");
 }

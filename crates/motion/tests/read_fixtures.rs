@@ -38,6 +38,7 @@ fn assert_same_to_print_precision(a: &Bvh, b: &Bvh, file: &str) {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn every_fixture_reads_and_round_trips() {
     let Some(dir) = fileio::fixtures_dir() else { return };
     let mut seen = 0;
@@ -69,12 +70,14 @@ fn every_fixture_reads_and_round_trips() {
 
 /// assimp writes one motion line more than its `Frames:`; the declared count is read.
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn boxing_toes_reads_its_declared_frames() {
     let Some(path) = fileio::fixture("bvh/Boxing_Toes_assimp.bvh") else { return };
     assert_eq!(Bvh::read(&path, ReadOptions::default()).unwrap().frames(), 3069);
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn fewer_motion_lines_than_declared_is_an_error_naming_both() {
     let Some(path) = fileio::fixture("bvh/Boxing_Toes_assimp.bvh") else { return };
     let text = std::fs::read_to_string(&path).unwrap();
@@ -90,6 +93,7 @@ fn fewer_motion_lines_than_declared_is_an_error_naming_both() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn mixed_line_endings_count_lines_like_an_editor() {
     let Some(path) = fileio::fixture("bvh/dme_example_mixed_eol.bvh") else { return };
     let text = std::fs::read_to_string(&path).unwrap();

@@ -39,16 +39,19 @@ fn check_ratio(file: &str, fps_factor: f64, lenient: bool) {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn zeggs_down_to_15_fps_keeps_every_other_pose() {
     check_ratio("zeggs/067_Speech_2_x_1_0_30fps_unifiedgesture.bvh", 0.5, false);
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn cmu_up_to_240_fps_keeps_every_pose() {
     check_ratio("bvh/cmu_01_01_assimp.bvh", 2.0, false);
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn boxing_zxy_down_by_four_keeps_every_fourth_pose() {
     check_ratio("bvh/Boxing_Toes_assimp.bvh", 0.25, true);
 }

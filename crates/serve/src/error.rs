@@ -1,4 +1,5 @@
-//! Errors as JSON `{ "error": "..." }` with the status code that fits.
+//! Errors as JSON `{ "error": "...", "field": "..." }` with the status code that fits; `field` names
+//! the form field or stream setting at fault, when one is.
 
 use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
@@ -8,17 +9,24 @@ use axum::response::{IntoResponse, Response};
 pub struct ApiError {
     pub status: StatusCode,
     pub message: String,
+    /// The request's field at fault (`steps`, `emotion`, …), when one is.
+    pub field: Option<String>,
     /// Seconds for a `Retry-After` header (503 only).
     pub retry_after_s: Option<u32>,
 }
 
 impl ApiError {
     pub fn new(status: StatusCode, message: impl Into<String>) -> Self {
-        Self { status, message: message.into(), retry_after_s: None }
+        Self { status, message: message.into(), field: None, retry_after_s: None }
     }
 
     pub fn bad_request(message: impl Into<String>) -> Self {
         Self::new(StatusCode::BAD_REQUEST, message)
+    }
+
+    /// 400 for a bad value of the request's `field`.
+    pub fn bad_field(field: &str, message: impl Into<String>) -> Self {
+        Self { field: Some(field.to_string()), ..Self::bad_request(message) }
     }
 
     /// 503: the queue is full, come back in `retry_after_s` seconds.
@@ -37,9 +45,10 @@ impl ApiError {
     pub fn from_generate(err: generate::Error) -> Self {
         use generate::Error as E;
         match err {
-            E::Input { .. } | E::Emotion(_) | E::Diffusion(_) | E::Text(_) => {
-                Self::bad_request(err.to_string())
+            E::Emotion(_) | E::Diffusion(_) => {
+                Self::bad_field(err.setting().expect("a setting's error"), err.to_string())
             }
+            E::Input { .. } | E::Text(_) => Self::bad_request(err.to_string()),
             E::Deadline => {
                 Self::new(StatusCode::GATEWAY_TIMEOUT, "the generation ran past this server's time limit")
             }
@@ -56,7 +65,11 @@ impl std::fmt::Display for ApiError {
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        let body = axum::Json(serde_json::json!({ "error": self.message }));
+        let mut body = serde_json::json!({ "error": self.message });
+        if let Some(field) = self.field {
+            body["field"] = field.into();
+        }
+        let body = axum::Json(body);
         let mut response = (self.status, body).into_response();
         if let Some(s) = self.retry_after_s {
             response.headers_mut().insert(header::RETRY_AFTER, HeaderValue::from(s));

@@ -16,11 +16,12 @@ mod motion_json;
 mod page;
 pub mod queue;
 mod request;
+mod routes;
 pub mod service;
 mod stream;
 pub mod view;
 
 pub use error::ApiError;
-pub use listen::{bind, serve, serve_blocking, ListenError, HEAD_TIMEOUT};
+pub use listen::{bind, serve, serve_blocking, App, ListenError, HEAD_TIMEOUT};
 pub use service::{Limits, Service};
 pub use view::ViewFiles;

@@ -22,6 +22,12 @@ pub enum ListenError {
 /// Time a client has to send a request's head, unless told otherwise.
 pub const HEAD_TIMEOUT: Duration = Duration::from_secs(30);
 
+/// What a listener serves: the routes, and the time a client has to send each request's head.
+pub struct App {
+    pub router: axum::Router,
+    pub head_timeout: Duration,
+}
+
 /// Binds `addr` (port 0 picks a free port), refusing non-loopback addresses unless `public`.
 pub async fn bind(addr: SocketAddr, public: bool) -> Result<TcpListener, ListenError> {
     if !addr.ip().is_loopback() && !public {
@@ -30,14 +36,14 @@ pub async fn bind(addr: SocketAddr, public: bool) -> Result<TcpListener, ListenE
     TcpListener::bind(addr).await.map_err(|source| ListenError::Bind { addr, source })
 }
 
-/// Serves `router` over HTTP/1.1 (WebSocket upgrades included) on `listener`, forever; each connection
-/// runs on a task of its own and is closed when a request head takes longer than `head_timeout`.
-pub async fn serve(listener: TcpListener, router: axum::Router, head_timeout: Duration) {
+/// Serves `app` over HTTP/1.1 (WebSocket upgrades included) on `listener`, forever; each connection
+/// runs on a task of its own and is closed when a request head takes longer than `app.head_timeout`.
+pub async fn serve(listener: TcpListener, app: App) {
     let mut http = hyper::server::conn::http1::Builder::new();
-    http.timer(hyper_util::rt::TokioTimer::new()).header_read_timeout(head_timeout);
+    http.timer(hyper_util::rt::TokioTimer::new()).header_read_timeout(app.head_timeout);
     loop {
         let Some(stream) = accept(&listener).await else { continue };
-        let service = hyper_util::service::TowerToHyperService::new(router.clone());
+        let service = hyper_util::service::TowerToHyperService::new(app.router.clone());
         let connection = http.serve_connection(hyper_util::rt::TokioIo::new(stream), service).with_upgrades();
         tokio::spawn(async move {
             if let Err(e) = connection.await {
@@ -66,20 +72,19 @@ async fn accept(listener: &TcpListener) -> Option<TcpStream> {
     }
 }
 
-/// Serves `router` on `addr` until the process ends, on a runtime of its own; `on_bound` gets the
+/// Serves `app` on `addr` until the process ends, on a runtime of its own; `on_bound` gets the
 /// address bound (the real port when `addr` asks for port 0).
 pub fn serve_blocking(
     addr: SocketAddr,
     public: bool,
-    router: axum::Router,
-    head_timeout: Duration,
+    app: App,
     on_bound: impl FnOnce(SocketAddr),
 ) -> Result<(), ListenError> {
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     runtime.block_on(async move {
         let listener = bind(addr, public).await?;
         on_bound(listener.local_addr()?);
-        serve(listener, router, head_timeout).await;
+        serve(listener, app).await;
         Ok(())
     })
 }
@@ -103,7 +108,7 @@ mod tests {
         let listener = bind("127.0.0.1:0".parse().unwrap(), false).await.unwrap();
         let addr = listener.local_addr().unwrap();
         let router = axum::Router::new().route("/", axum::routing::get(|| async { "hello" }));
-        tokio::spawn(serve(listener, router, timeout));
+        tokio::spawn(serve(listener, App { router, head_timeout: timeout }));
         addr
     }
 

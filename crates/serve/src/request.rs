@@ -28,16 +28,22 @@ pub struct Sampling {
     pub seed: u64,
 }
 
+/// [`Settings::interactive`].
 impl Default for Sampling {
     fn default() -> Self {
+        let s = Settings::interactive();
+        let (sampler, eta) = match s.sampler {
+            Sampler::Ddim { eta } => ("ddim", eta),
+            Sampler::Ddpm => ("ddpm", 0.0),
+        };
         Self {
-            emotion: "neutral".into(),
-            intensity: 1.0,
-            sampler: "ddim".into(),
-            steps: 20,
-            eta: 0.0,
-            guidance: 1.0,
-            seed: 0,
+            emotion: s.emotion,
+            intensity: s.intensity,
+            sampler: sampler.into(),
+            steps: s.steps,
+            eta,
+            guidance: s.guidance,
+            seed: s.seed,
         }
     }
 }
@@ -46,12 +52,15 @@ impl Sampling {
     /// The generator's settings, with the steps checked against the server's limit.
     pub fn settings(&self, max_steps: usize) -> Result<Settings, ApiError> {
         let sampler = match self.sampler.as_str() {
-            "ddim" => Sampler::ddim(self.eta).map_err(|e| ApiError::bad_request(format!("eta: {e}")))?,
+            "ddim" => Sampler::ddim(self.eta).map_err(|e| ApiError::bad_field(e.setting(), e.to_string()))?,
             "ddpm" => Sampler::Ddpm,
-            other => return Err(ApiError::bad_request(format!("sampler: '{other}' is not ddim or ddpm"))),
+            other => return Err(bad("sampler", &format!("'{other}' is not ddim or ddpm"))),
         };
         if self.steps == 0 || self.steps > max_steps {
-            return Err(ApiError::bad_request(format!("steps: {} is outside 1..={max_steps}", self.steps)));
+            return Err(bad(
+                "steps",
+                &format!("{}: expected 1 to {max_steps}, this server's limit", self.steps),
+            ));
         }
         Ok(Settings {
             emotion: self.emotion.clone(),
@@ -117,7 +126,7 @@ pub async fn read_form(mut multipart: Multipart) -> Result<Form, ApiError> {
         }
     }
     if !has_audio || form.audio.is_empty() {
-        return Err(ApiError::bad_request("audio: the form has no audio file (field 'audio')"));
+        return Err(bad("audio", "the form has no audio file (field 'audio')"));
     }
     if !(form.fps > 0.0 && form.fps <= 240.0) {
         return Err(bad("fps", &format!("{} is outside (0, 240]", form.fps)));
@@ -126,7 +135,7 @@ pub async fn read_form(mut multipart: Multipart) -> Result<Form, ApiError> {
 }
 
 fn bad(name: &str, what: &str) -> ApiError {
-    ApiError::bad_request(format!("{name}: {what}"))
+    ApiError::bad_field(name, format!("{name}: {what}"))
 }
 
 fn number<T: std::str::FromStr>(name: &str, text: &str) -> Result<T, ApiError> {

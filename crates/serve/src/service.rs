@@ -1,11 +1,5 @@
-//! `ohgesture serve`: the gesture service over one loaded generator.
-//!
-//! | route | does |
-//! |---|---|
-//! | `POST /v1/generate` | multipart fields below → BVH text or JSON frames |
-//! | `GET /v1/health` | `{ ok, model, variant, encoder, fps, emotions, queue: { depth, capacity } }` |
-//! | `WS /v1/stream` | audio chunks in, motion frames out window by window (see [`crate::stream`]) |
-//! | `GET /` | the viewer with the upload form |
+//! `ohgesture serve`: the gesture service over one loaded generator, its limits and its HTTP
+//! handlers (the routes are in `routes.rs`).
 //!
 //! Generate fields: `audio` (WAV/FLAC file, required), `transcript` (a timed transcript file, for text
 //! models on a server with `--vectors`), `emotion`, `intensity`, `sampler` (ddim|ddpm), `steps`, `eta`,
@@ -17,13 +11,12 @@
 
 use crate::queue::Queue;
 use crate::request::{read_form, Form, Format};
-use crate::{assets, motion_json, ApiError};
+use crate::{motion_json, ApiError};
 use axum::extract::multipart::MultipartRejection;
-use axum::extract::{DefaultBodyLimit, Multipart, State};
+use axum::extract::{Multipart, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
-use axum::routing::{get, post};
-use axum::{Json, Router};
+use axum::Json;
 use generate::{Generator, OutputOptions};
 use serde_json::json;
 use std::io::Write;
@@ -50,7 +43,7 @@ pub struct Limits {
     /// Wall time per stream, from its opening: past it the stream ends with an error.
     pub stream_timeout: Duration,
     /// Time a client has to send a request's head, from its connection opening or its previous response
-    /// (the connection is closed past it); enforced by [`crate::serve`], which the caller gives it to.
+    /// (the connection is closed past it); the listener serving [`Service::app`] enforces it.
     pub head_timeout: Duration,
 }
 
@@ -77,33 +70,12 @@ pub struct Service {
     pub limits: Limits,
 }
 
-impl Service {
-    /// The routes, with the body limit applied to every request.
-    pub fn router(self) -> Router {
-        let body_limit = self.limits.max_body_bytes;
-        let emotions = self.generator.config().emotions.clone();
-        let config = json!({
-            "motion": null, "compare": null, "audio": null, "emotion": null,
-            "upload": true, "emotions": emotions,
-        });
-        assets::router()
-            .route("/config.json", get(move || async move { Json(config) }))
-            .route("/v1/health", get(health))
-            .route("/v1/generate", post(generate))
-            .route("/v1/stream", get(crate::stream::upgrade))
-            .fallback(not_found)
-            .with_state(Arc::new(self))
-            .layer(DefaultBodyLimit::max(body_limit))
-            .layer(tower_http::trace::TraceLayer::new_for_http())
-    }
-}
-
 /// 404 as JSON, for every path the routes do not know.
 pub async fn not_found() -> ApiError {
     ApiError::new(StatusCode::NOT_FOUND, "no such resource")
 }
 
-async fn health(State(app): State<Arc<Service>>) -> Json<serde_json::Value> {
+pub(crate) async fn health(State(app): State<Arc<Service>>) -> Json<serde_json::Value> {
     let config = app.generator.config();
     let model = app.generator.source().file_name().map(|n| n.to_string_lossy().into_owned());
     Json(json!({
@@ -118,7 +90,7 @@ async fn health(State(app): State<Arc<Service>>) -> Json<serde_json::Value> {
     }))
 }
 
-async fn generate(
+pub(crate) async fn generate(
     State(app): State<Arc<Service>>,
     headers: HeaderMap,
     multipart: Result<Multipart, MultipartRejection>,

@@ -1,9 +1,9 @@
 //! `ohgesture view`: the viewer on files read once at start. The router only knows their fixed URLs
 //! (`/files/motion.bvh`, `/files/compare.bvh`, `/files/speech`), so no request path reaches the disk.
 
-use crate::assets;
+use crate::{assets, App};
 use axum::routing::get;
-use axum::{Json, Router};
+use axum::Json;
 use motion::{Bvh, ReadOptions};
 use serde_json::json;
 use std::path::Path;
@@ -53,8 +53,8 @@ impl ViewFiles {
         Ok(Self { motion: read_bvh(motion)?, compare: compare.map(read_bvh).transpose()?, audio, emotion })
     }
 
-    /// The viewer page, its configuration and the files.
-    pub fn router(self) -> Router {
+    /// The viewer page, its configuration and the files, with the default head timeout.
+    pub fn app(self) -> App {
         let config = json!({
             "motion": "/files/motion.bvh",
             "compare": self.compare.as_ref().map(|_| "/files/compare.bvh"),
@@ -72,7 +72,7 @@ impl ViewFiles {
             router =
                 router.route("/files/speech", get(move || async move { assets::file(content_type, bytes) }));
         }
-        router.fallback(crate::service::not_found)
+        App { router: router.fallback(crate::service::not_found), head_timeout: crate::HEAD_TIMEOUT }
     }
 }
 

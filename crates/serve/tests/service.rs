@@ -51,6 +51,7 @@ async fn error(answer: reqwest::Response) -> (StatusCode, String) {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 async fn health_names_the_model_and_the_queue() {
     let Some(server) = Server::start(3, Limits::default()).await else { return };
     let health = server.health().await;
@@ -67,6 +68,7 @@ async fn health_names_the_model_and_the_queue() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 async fn generates_a_bvh_as_long_as_the_speech_and_json_frames() {
     let Some(server) = Server::start(2, Limits::default()).await else { return };
     let answer = server.generate(form(4.0, &[("emotion", "happy"), ("steps", "4"), ("seed", "3")])).await;
@@ -83,6 +85,7 @@ async fn generates_a_bvh_as_long_as_the_speech_and_json_frames() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 async fn a_full_queue_answers_503_with_retry_after_and_recovers() {
     let Some(server) = Server::start(2, Limits::default()).await else { return };
     let server = std::sync::Arc::new(server);
@@ -114,6 +117,7 @@ async fn a_full_queue_answers_503_with_retry_after_and_recovers() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 async fn bad_requests_get_the_right_status_and_a_message() {
     let limits = Limits { max_body_bytes: 1 << 20, max_seconds: 5.0, ..Limits::default() };
     let Some(server) = Server::start(2, limits).await else { return };
@@ -137,6 +141,20 @@ async fn bad_requests_get_the_right_status_and_a_message() {
         let (got, message) = error(server.generate(form).await).await;
         assert_eq!(got, status, "{message}");
         assert!(message.contains(needle), "'{message}' should mention '{needle}'");
+    }
+    // The field at fault is named as the client spelt it, never as a command-line flag.
+    let fields = [
+        (form(1.0, &[("eta", "2")]), "eta"),
+        (form(1.0, &[("emotion", "joyful")]), "emotion"),
+        (form(1.0, &[("intensity", "NaN")]), "intensity"),
+        (form(1.0, &[("steps", "0")]), "steps"),
+        (form(1.0, &[("sampler", "euler")]), "sampler"),
+    ];
+    for (form, field) in fields {
+        let body: Value = server.generate(form).await.json().await.unwrap();
+        assert_eq!(body["field"], field, "{body}");
+        let message = body["error"].as_str().unwrap();
+        assert!(message.starts_with(field) && !message.contains("--"), "{message}");
     }
     let garbage = server
         .client
@@ -194,6 +212,7 @@ async fn answer_of(socket: &mut tokio::net::TcpStream) -> String {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 async fn a_stalled_upload_gets_408_and_holds_no_place_in_the_queue() {
     let limits = Limits { body_timeout: std::time::Duration::from_millis(800), ..Limits::default() };
     let Some(server) = Server::start(1, limits).await else { return };
@@ -211,6 +230,7 @@ async fn a_stalled_upload_gets_408_and_holds_no_place_in_the_queue() {
 /// Found by `fuzz/serve_http`: a body shorter than its Content-Length, then the client's side closed,
 /// was answered 500 (multer calls a failed body stream a server error); it is a bad request.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 async fn a_body_cut_short_is_a_bad_request() {
     use tokio::io::AsyncWriteExt;
     let Some(server) = Server::start(1, Limits::default()).await else { return };

@@ -109,6 +109,7 @@ struct Client {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 async fn the_service_answers_every_client_in_bounded_memory() {
     let dir = tempfile::tempdir().unwrap();
     let Some(ckpt) = common::checkpoint(dir.path()) else { return };

@@ -35,6 +35,7 @@ async fn next_json(socket: &mut Socket) -> Value {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 async fn windows_arrive_in_order_and_equal_the_offline_motion() {
     let dir = tempfile::tempdir().unwrap();
     let Some(ckpt) = common::checkpoint(dir.path()) else { return };
@@ -108,6 +109,7 @@ async fn windows_arrive_in_order_and_equal_the_offline_motion() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 async fn a_client_that_leaves_mid_stream_frees_its_place() {
     let dir = tempfile::tempdir().unwrap();
     let Some(ckpt) = common::checkpoint(dir.path()) else { return };
@@ -141,6 +143,7 @@ async fn a_client_that_leaves_mid_stream_frees_its_place() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 async fn bad_openings_are_errors() {
     let dir = tempfile::tempdir().unwrap();
     let Some(ckpt) = common::checkpoint(dir.path()) else { return };
@@ -163,6 +166,7 @@ async fn bad_openings_are_errors() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 async fn one_long_chunk_still_comes_back_window_by_window() {
     let dir = tempfile::tempdir().unwrap();
     let Some(ckpt) = common::checkpoint(dir.path()) else { return };
@@ -186,6 +190,7 @@ async fn one_long_chunk_still_comes_back_window_by_window() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 async fn silent_clients_and_overlong_streams_end_with_an_error_frame() {
     let dir = tempfile::tempdir().unwrap();
     let Some(ckpt) = common::checkpoint(dir.path()) else { return };

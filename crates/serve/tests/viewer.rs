@@ -103,11 +103,12 @@ fn assert_plays(url: &str) {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn the_viewer_draws_both_skeletons_and_plays() {
     let dir = tempfile::tempdir().unwrap();
     let Some(files) = two_motions(dir.path(), 4.0, "happy") else { return };
     let runtime = tokio::runtime::Runtime::new().unwrap();
-    let addr = runtime.block_on(common::start(files.router(), serve::HEAD_TIMEOUT));
+    let addr = runtime.block_on(common::start(files.app()));
     let url = format!("http://{addr}/");
     assert_plays(&url);
 
@@ -124,6 +125,7 @@ fn the_viewer_draws_both_skeletons_and_plays() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn the_standalone_page_plays_from_disk() {
     let dir = tempfile::tempdir().unwrap();
     let Some(files) = two_motions(dir.path(), 2.0, "sad") else { return };

@@ -13,6 +13,7 @@ fn labels(t: &Transcript) -> Vec<&str> {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn speech_fixtures_parse() {
     let Some(t) = read("speech/mfa_acoustic_corpus.short.TextGrid", None) else { return };
     assert_eq!((t.format, t.tiers.as_slice()), (Format::TextGrid, ["words".to_string()].as_slice()));
@@ -50,6 +51,7 @@ fn speech_fixtures_parse() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn speaker_tiers_need_a_choice() {
     let Some(path) = fileio::fixture("speech/mfa_michaelandsickmichael.TextGrid") else { return };
     let err = read_transcript(&path, &ReadOptions::default()).unwrap_err().to_string();
@@ -65,6 +67,7 @@ fn speaker_tiers_need_a_choice() {
 
 /// The `.words.tsv` files are the TextGrids' word tiers without silences: same words, same times.
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn zeggs_textgrid_and_tsv_agree() {
     for take in ["001_Neutral_0", "002_Neutral_1", "003_Neutral_2", "004_Neutral_3", "005_Neutral_4"] {
         let Some(grid) = read(&format!("zeggs/{take}_x_1_0.TextGrid"), None) else { return };
@@ -84,6 +87,7 @@ fn zeggs_textgrid_and_tsv_agree() {
 /// The `.words.csv` comes from another aligner: where its span matches a TextGrid word's within
 /// 30 ms at both ends, the words must be the same (its first column keeps the transcript's case).
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn zeggs_csv_agrees_with_textgrid_where_timings_agree() {
     let Some(grid) = read("zeggs/001_Neutral_0_x_1_0.TextGrid", None) else { return };
     let csv = read("zeggs/001_Neutral_0_x_1_0.words.csv", None).unwrap();

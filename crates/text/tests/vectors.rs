@@ -31,6 +31,7 @@ fn open(path: &Path, dir: &Path) -> Vectors {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn fasttext_bin_header_matches_gensim() {
     let Some(mut g) = Golden::load() else { return };
     let bytes = std::fs::read(fileio::fixture("vectors/gensim_lee_fasttext.bin").unwrap()).unwrap();
@@ -69,6 +70,7 @@ fn fasttext_bin_header_matches_gensim() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn fasttext_words_ngrams_and_vectors_match_gensim() {
     let Some(mut g) = Golden::load() else { return };
     let dir = tempfile::tempdir().unwrap();
@@ -103,6 +105,7 @@ fn fasttext_words_ngrams_and_vectors_match_gensim() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn fasttext_input_matrix_is_bitwise_and_the_cache_is_reused() {
     let Some(mut g) = Golden::load() else { return };
     let dir = tempfile::tempdir().unwrap();
@@ -125,6 +128,7 @@ fn fasttext_input_matrix_is_bitwise_and_the_cache_is_reused() {
 /// The same model rewritten in fastText's current layout (magic, version 12, prune index -1, a
 /// quantisation flag before each matrix) gives the same vectors.
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn fasttext_new_layout_reads_the_same() {
     let Some(path) = fileio::fixture("vectors/gensim_lee_fasttext.bin") else { return };
     let old = std::fs::read(&path).unwrap();
@@ -155,6 +159,7 @@ fn fasttext_new_layout_reads_the_same() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn vec_text_parses_like_gensim() {
     let Some(mut g) = Golden::load() else { return };
     let dir = tempfile::tempdir().unwrap();
@@ -171,6 +176,7 @@ fn vec_text_parses_like_gensim() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn glove_and_word2vec_text_and_binary() {
     let Some(glove) = fileio::fixture("vectors/gensim_test_glove.txt") else { return };
     let dir = tempfile::tempdir().unwrap();

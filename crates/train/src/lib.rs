@@ -35,8 +35,6 @@ pub mod engine;
 mod error;
 pub mod log;
 mod loss;
-#[cfg(feature = "burn")]
-mod on_burn;
 mod ops;
 pub mod params;
 mod plot;

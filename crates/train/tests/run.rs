@@ -220,6 +220,7 @@ fn a_non_finite_loss_stops_and_keeps_the_last_checkpoint() {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn init_from_the_golden_checkpoint_checks_dimensions_and_trains() {
     let Some(pt) = fileio::fixture("golden/dsg_random_init_state_dict.pt") else { return };
     let init = Checkpoint::load(&pt, None).unwrap();

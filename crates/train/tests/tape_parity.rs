@@ -72,6 +72,7 @@ fn golden_batch(path: &std::path::Path, w: &Weights) -> Owned {
 }
 
 #[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn tape_equals_denoiser_on_golden_checkpoints() {
     let cases = [
         ("golden/dsg_random_init_state_dict.pt", "golden/dsg_forward_case1_b1.npz", None),

@@ -81,7 +81,12 @@ impl Plan {
         // must learn to follow it (with matching voices it could read the emotion off the prosody).
         let mut corpus =
             corpus::CorpusConfig { seed: args.seed, independent_voices: true, ..Default::default() };
-        let mut plan = Plan { corpus: corpus.clone(), train, minutes: Some(args.minutes), sampler_steps: 50 };
+        let mut plan = Plan {
+            corpus: corpus.clone(),
+            train,
+            minutes: Some(args.minutes),
+            sampler_steps: Settings::default().steps,
+        };
         if args.quick {
             (corpus.takes_per_emotion, corpus.take_seconds) = (2, 6.0);
             let net = &mut plan.train.model.network;
@@ -265,7 +270,7 @@ fn evaluate(out: &Layout, held_out: &[(String, String)]) -> anyhow::Result<Figur
 fn training_extractor(corpus: &Path, held_out: &[(String, String)]) -> anyhow::Result<Extractor> {
     let mut takes = Vec::new();
     let mut labels = Vec::new();
-    for (stem, path) in eval::report::bvh_files(corpus)? {
+    for (stem, path) in eval::take::bvh_files(corpus)? {
         if held_out.iter().any(|(h, _)| *h == stem) {
             continue;
         }

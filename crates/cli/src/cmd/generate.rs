@@ -1,10 +1,10 @@
 //! `ohgesture generate`: speech features in, a BVH of the same length out.
 
+use super::checkpoint::CheckpointArgs;
 use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
 use diffusion::Sampler;
 use generate::{Generator, OutputOptions, Progress, Settings, Speech};
-use model::Variant;
 use motion::{Bvh, ReadOptions};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -23,23 +23,12 @@ enum SamplerName {
   ohgesture generate --checkpoint model000450000.pt --stats stats/ --audio-features speech.npy \\
       --emotion happy=0.7,sad=0.3 --sampler ddpm --steps 1000 --seed 1 -o out.bvh --json")]
 pub struct GenerateArgs {
-    /// Checkpoint folder, or a bare DiffuseStyleGesture/OHGesture .pt or .safetensors (then give --stats).
-    #[arg(long)]
-    checkpoint: PathBuf,
-    /// Network variant, overriding what the checkpoint implies.
-    #[arg(long)]
-    variant: Option<Variant>,
-    /// Gesture statistics (stats.safetensors, a *mean*.npz beside its *std*.npz, or a folder); default:
-    /// the checkpoint folder's.
-    #[arg(long)]
-    stats: Option<PathBuf>,
+    #[command(flatten)]
+    checkpoint: CheckpointArgs,
     /// The speech (WAV or FLAC, any rate), encoded as the checkpoint was trained (its config.toml names
     /// the audio encoder: WavLM needs --wavlm, the acoustic encoder nothing).
     #[arg(long, required_unless_present = "audio_features", conflicts_with = "audio_features")]
     audio: Option<PathBuf>,
-    /// WavLM weights (.safetensors, .pt, or a Hugging Face folder) for checkpoints that listen through WavLM.
-    #[arg(long)]
-    wavlm: Option<PathBuf>,
     /// Normalise the speech's loudness (EBU R128, −23 LUFS) first, as the peers' training audio was.
     #[arg(long)]
     loudness: bool,
@@ -59,13 +48,13 @@ pub struct GenerateArgs {
     #[arg(long)]
     text_features: Option<PathBuf>,
     /// Emotion: a name (happy, sad, neutral, old, angry, relaxed) or a mix such as happy=0.7,sad=0.3.
-    #[arg(long, default_value = "neutral")]
+    #[arg(long, default_value_t = Settings::default().emotion)]
     emotion: String,
     /// Scale of the emotion weights (the peers' users pass e.g. 3 for a stronger style).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = Settings::default().intensity)]
     intensity: f32,
     /// Classifier-free guidance γ: x̂0 = γ·G(c) + (1 − γ)·G(c∅); 1 is the plain conditional model.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = Settings::default().guidance)]
     guidance: f32,
     /// Emotion interpolation: the unconditional branch keeps the seed and takes this emotion instead of
     /// c∅, so γ moves from it (γ = 0) to --emotion (γ = 1) and beyond.
@@ -74,13 +63,13 @@ pub struct GenerateArgs {
     #[arg(long, value_enum, default_value = "ddim")]
     sampler: SamplerName,
     /// Reverse steps (the schedule has 1000; fewer respaces it).
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = Settings::default().steps)]
     steps: usize,
     /// DDIM η: 0 deterministic, 1 as noisy as DDPM.
     #[arg(long, default_value_t = 0.0)]
     eta: f64,
     /// Random seed: the same seed gives the same motion.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = Settings::default().seed)]
     seed: u64,
     /// Start from the last frames of this BVH (ZeroEGGS skeleton) instead of the mean pose.
     #[arg(long)]
@@ -101,10 +90,6 @@ pub struct GenerateArgs {
     /// Where to write the BVH (atomically).
     #[arg(short, long)]
     output: PathBuf,
-    /// Where the network runs: cpu (the hand-written network), or a burn device in a build with
-    /// `--features burn` (flex) or `--features wgpu` (wgpu, wgpu:N).
-    #[arg(long, default_value = "cpu")]
-    device: model::DeviceSpec,
     /// Print a summary (frames, seconds, steps, real-time factor) as JSON on stdout.
     #[arg(long)]
     json: bool,
@@ -112,13 +97,7 @@ pub struct GenerateArgs {
 
 pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     let started = Instant::now();
-    let generator = Generator::load_on(&args.checkpoint, args.variant, args.stats.as_deref(), args.device)?;
-    let generator = match (&args.audio, &args.wavlm) {
-        (Some(_), Some(weights)) if generator.needs_wavlm() => {
-            generator.with_wavlm(super::audio::load_wavlm(weights, None)?)
-        }
-        _ => generator,
-    };
+    let generator = args.checkpoint.load(args.audio.is_some())?;
     let speech = speech_features(&args, &generator)?;
     let text = match (&args.text_features, &args.transcript, &args.vectors) {
         (Some(path), _, _) => Some(text_frames(path, speech.frames, generator.config().text.dim)?),

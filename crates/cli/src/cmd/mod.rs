@@ -1,6 +1,7 @@
 //! One module per subcommand group.
 pub mod audio;
 pub mod bvh;
+pub mod checkpoint;
 pub mod corpus;
 pub mod demo;
 pub mod eval;

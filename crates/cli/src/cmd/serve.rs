@@ -1,9 +1,8 @@
 //! `ohgesture view` (the browser viewer on a motion) and `ohgesture serve` (the gesture service).
 
+use super::checkpoint::CheckpointArgs;
 use anyhow::Context;
 use clap::Args;
-use generate::Generator;
-use model::Variant;
 use serve::{Limits, Service, ViewFiles};
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -50,25 +49,11 @@ pub struct ViewArgs {
   ohgesture serve --checkpoint model.pt --stats stats/ --wavlm wavlm-large/ --addr 127.0.0.1:8080 --queue 8
   curl -F audio=@speech.wav -F emotion=happy -F steps=20 http://127.0.0.1:8080/v1/generate -o out.bvh")]
 pub struct ServeArgs {
-    /// Checkpoint folder, or a bare .pt / .safetensors (then give --stats).
-    #[arg(long)]
-    checkpoint: PathBuf,
-    /// Network variant, overriding what the checkpoint implies.
-    #[arg(long)]
-    variant: Option<Variant>,
-    /// Gesture statistics; default: the checkpoint folder's.
-    #[arg(long)]
-    stats: Option<PathBuf>,
-    /// WavLM weights, for checkpoints that listen through WavLM.
-    #[arg(long)]
-    wavlm: Option<PathBuf>,
+    #[command(flatten)]
+    checkpoint: CheckpointArgs,
     /// Word vectors for uploaded transcripts (text-conditioned checkpoints).
     #[arg(long)]
     vectors: Option<PathBuf>,
-    /// Where the network runs: cpu (the hand-written network), or a burn device in a build with
-    /// `--features burn` (flex) or `--features wgpu` (wgpu, wgpu:N).
-    #[arg(long, default_value = "cpu")]
-    device: model::DeviceSpec,
     /// Where to listen; port 0 picks a free port.
     #[arg(long, default_value = "127.0.0.1:8080")]
     addr: SocketAddr,
@@ -122,10 +107,7 @@ pub fn view(args: ViewArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     let (json, open) = (args.json, args.open);
-    let router = files.router();
-    serve::serve_blocking(args.addr, args.public, router, serve::HEAD_TIMEOUT, |addr| {
-        announce(addr, json, open)
-    })?;
+    serve::serve_blocking(args.addr, args.public, files.app(), |addr| announce(addr, json, open))?;
     Ok(())
 }
 
@@ -141,17 +123,7 @@ pub fn serve(args: ServeArgs) -> anyhow::Result<()> {
         stream_timeout: seconds(args.stream_timeout_s, "--stream-timeout-s")?,
         head_timeout: seconds(args.head_timeout_s, "--head-timeout-s")?,
     };
-    let generator = Generator::load_on(&args.checkpoint, args.variant, args.stats.as_deref(), args.device)?;
-    let generator = match &args.wavlm {
-        Some(weights) => generator.with_wavlm(super::audio::load_wavlm(weights, None)?),
-        None if generator.needs_wavlm() => {
-            anyhow::bail!(
-                "the checkpoint listens through {}: give its weights with --wavlm",
-                generator.config().audio.encoder
-            )
-        }
-        None => generator,
-    };
+    let generator = args.checkpoint.load(true)?;
     let vectors = match &args.vectors {
         Some(path) => Some(Arc::new(
             text::Vectors::open(path, &text::CachePolicy::Beside)
@@ -165,10 +137,8 @@ pub fn serve(args: ServeArgs) -> anyhow::Result<()> {
         queue: serve::queue::Queue::new(args.queue, args.workers, args.retry_after_s),
         limits,
     };
-    let (json, head_timeout) = (args.json, service.limits.head_timeout);
-    serve::serve_blocking(args.addr, args.public, service.router(), head_timeout, |addr| {
-        announce(addr, json, false)
-    })?;
+    let json = args.json;
+    serve::serve_blocking(args.addr, args.public, service.app(), |addr| announce(addr, json, false))?;
     Ok(())
 }
 

@@ -159,7 +159,7 @@ impl Extractor {
         config: &ExtractorConfig,
         on_epoch: &mut dyn FnMut(usize, f64),
     ) -> Result<Self> {
-        let files = crate::report::bvh_files(dir)?;
+        let files = crate::take::bvh_files(dir)?;
         if files.is_empty() {
             return Err(Error::input(dir.display().to_string(), "no .bvh files"));
         }

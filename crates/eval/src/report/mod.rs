@@ -20,7 +20,7 @@ use crate::frechet::{frechet_distance_of_samples, Frechet};
 use crate::histogram::{hellinger, Bins, Histogram};
 use crate::positions::Positions;
 use crate::smoothness::{average_acceleration, average_jerk, MeanStd};
-use crate::take::{onset_times_s, read_speech, Take, ONSET_SAMPLE_RATE_HZ};
+use crate::take::{bvh_files, onset_times_s, read_speech, Take, ONSET_SAMPLE_RATE_HZ};
 use crate::windows::{Normaliser, WindowSpec};
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
@@ -129,22 +129,6 @@ pub struct EmotionAccuracy {
     /// On the reference windows (the classifier's own training data when it was trained on them).
     pub reference: f64,
     pub windows: usize,
-}
-
-/// The `.bvh` files of a folder by stem, sorted.
-pub fn bvh_files(dir: &Path) -> Result<Vec<(String, PathBuf)>> {
-    let entries = std::fs::read_dir(dir).map_err(|source| Error::Io { path: dir.to_path_buf(), source })?;
-    let mut out = Vec::new();
-    for entry in entries {
-        let path = entry.map_err(|source| Error::Io { path: dir.to_path_buf(), source })?.path();
-        if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")) {
-            if let Some(stem) = path.file_stem().and_then(|s| s.to_str()) {
-                out.push((stem.to_string(), path.clone()));
-            }
-        }
-    }
-    out.sort();
-    Ok(out)
 }
 
 /// A take name with its reference and generated files.

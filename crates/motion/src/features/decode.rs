@@ -193,6 +193,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
     fn reproduces_dsg_pose2bvh() {
         let Some(io) = fileio::fixture("golden/dsg_pose2bvh_io.npz") else { return };
         let mut io = Npz::open(&io).unwrap();
@@ -268,6 +269,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
     fn round_trip_of_the_real_take_reproduces_every_joint_position() {
         let Some(path) = fileio::fixture("zeggs/067_Speech_2_x_1_0_30fps_unifiedgesture.bvh") else { return };
         let original = Bvh::read(&path, ReadOptions::default()).unwrap();

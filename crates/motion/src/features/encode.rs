@@ -273,6 +273,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
     fn native_rate_matches_dsg_on_the_real_take() {
         let Some(path) = fileio::fixture(TAKE) else { return };
         let golden = Npz::open(&fileio::fixture("golden/zeggs_features_067.npz").unwrap())
@@ -287,6 +288,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
     fn whole_fractions_decimate_like_dsg() {
         // DSG's features_fps20 took every third frame of this 30 fps file with dt = 0.05; asking for
         // 10 fps takes the same frames with dt = 0.1, so velocities are exactly half of theirs.
@@ -301,6 +303,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
     fn other_rates_resample_and_six_channel_joints_work() {
         let Some(path) = fileio::fixture(TAKE) else { return };
         let encoded = encode_bvh(&read(&path), FrameRate::Fps(20.0)).unwrap();
@@ -318,6 +321,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
     fn other_skeletons_are_rejected_with_the_joint_lists() {
         let Some(path) = fileio::fixture("bvh/cmu_01_01_assimp.bvh") else { return };
         let err = encode_bvh(&read(&path), FrameRate::Native).unwrap_err().to_string();

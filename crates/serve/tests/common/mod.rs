@@ -9,7 +9,6 @@ use serve::{Limits, Service};
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::time::Duration;
 
 /// A DSG checkpoint folder with small dimensions (latent 32, one layer) and seeded random weights,
 /// listening through the 57-d acoustic features, with the ZeroEGGS statistics of the fixtures.
@@ -91,16 +90,15 @@ pub fn wav(samples: &[f32]) -> Vec<u8> {
 /// a free port, on the current tokio runtime.
 pub async fn start_service(checkpoint: &Path, capacity: usize, limits: Limits) -> SocketAddr {
     let generator = Generator::load(checkpoint, None, None).unwrap();
-    let head_timeout = limits.head_timeout;
     let service =
         Service { generator: Arc::new(generator), vectors: None, queue: Queue::new(capacity, 1, 1), limits };
-    start(service.router(), head_timeout).await
+    start(service.app()).await
 }
 
-/// Starts `router` on 127.0.0.1 with a free port, on the current tokio runtime.
-pub async fn start(router: axum::Router, head_timeout: Duration) -> SocketAddr {
+/// Starts `app` on 127.0.0.1 with a free port, on the current tokio runtime.
+pub async fn start(app: serve::App) -> SocketAddr {
     let listener = serve::bind("127.0.0.1:0".parse().unwrap(), false).await.unwrap();
     let addr = listener.local_addr().unwrap();
-    tokio::spawn(serve::serve(listener, router, head_timeout));
+    tokio::spawn(serve::serve(listener, app));
     addr
 }

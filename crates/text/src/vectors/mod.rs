@@ -187,7 +187,10 @@ impl Vectors {
                 BuildError::Io(source) => Error::Io { path: path.into(), source },
             })?
             .into_inner();
-        let header = Header::read(&bytes).expect("a cache just built is valid");
+        let header = Header::read(&bytes).ok_or_else(|| Error::Invalid {
+            path: path.into(),
+            message: "the index built from it is inconsistent (a bug in ohgesture: please report it)".into(),
+        })?;
         let source = header.matrix_in_source.then_some(source);
         Ok(Vectors { format, cache: Store::Owned(bytes), header, source, cache_path: None })
     }

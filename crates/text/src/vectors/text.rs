@@ -63,7 +63,7 @@ pub fn build_text<W: Write + Seek>(
     progress: &ProgressBar,
 ) -> Result<usize, BuildError> {
     let (declared, dim, body_start, mut line_base) = match header(src) {
-        Some((n, dim, body)) => (Some(n), dim, body, 1),
+        Some((n, dim, body)) => (Some(n), fitting_dim(dim, 2, src.len())?, body, 1),
         None => {
             let first = src.split(|&b| b == b'\n').next().unwrap_or(&[]);
             let fields = first.split(|b| b.is_ascii_whitespace()).filter(|f| !f.is_empty()).count();
@@ -133,15 +133,25 @@ fn parse_chunk(chunk: &[u8], dim: usize) -> Result<Chunk, ParseError> {
     Ok(out)
 }
 
+/// `dim` from a header, refused when one vector of it, at `bytes_per_value` or more each, is larger
+/// than the whole file: a header cannot make the index claim more than the file holds.
+fn fitting_dim(dim: usize, bytes_per_value: usize, file_len: usize) -> Result<usize, ParseError> {
+    match dim.checked_mul(bytes_per_value) {
+        Some(bytes) if bytes <= file_len => Ok(dim),
+        _ => Err(ParseError::new(
+            1,
+            format!("vectors of {dim} values do not fit in the file ({file_len} bytes)"),
+        )),
+    }
+}
+
 /// Parses a word2vec binary file into `builder`; returns `dim`.
 pub fn build_word2vec_binary<W: Write + Seek>(
     src: &[u8],
     builder: &mut Builder<W>,
 ) -> Result<usize, BuildError> {
     let (n, dim, mut pos) = header(src).ok_or_else(|| ParseError::new(1, "expected a `count dim` header"))?;
-    let width = dim.checked_mul(4).filter(|&w| w <= src.len());
-    let width =
-        width.ok_or_else(|| ParseError::new(1, format!("vectors of {dim} values do not fit in the file")))?;
+    let width = fitting_dim(dim, 4, src.len())? * 4;
     let mut values = vec![0f32; dim];
     for i in 0..n {
         while pos < src.len() && src[pos].is_ascii_whitespace() {
@@ -204,6 +214,18 @@ mod tests {
             panic!("expected a parse error")
         };
         assert!(e.message.contains("do not fit in the file"), "{}", e.message);
+    }
+
+    /// Found by fuzzing: a text header whose `dim` overflows the index's byte counts was accepted
+    /// with no rows, and the index built from it was then refused as corrupt (a panic).
+    #[test]
+    fn a_text_header_with_a_huge_dim_is_an_error() {
+        let Err(BuildError::Parse(e)) = build(b"3 0004950301410315410315\n") else {
+            panic!("expected a parse error")
+        };
+        assert_eq!(e.line, 1);
+        assert!(e.message.contains("do not fit in the file (25 bytes)"), "{}", e.message);
+        assert!(build(b"1 3\na 1 2 3\n").is_ok(), "a dim that fits stays accepted");
     }
 
     #[test]

@@ -15,7 +15,7 @@ use burn::nn::loss::{HuberLossConfig, Reduction};
 use burn::optim::{AdamWState, AdaptiveMomentumState, GradientsAccumulator, GradientsParams, Optimizer};
 use burn::tensor::{Device, Tensor, TensorData};
 
-use crate::engine::{check_finite, Engine};
+use super::{check_finite, Engine};
 use crate::{AdamW, AdamWConfig, Error, Result};
 use model::net::{self, Net};
 use model::{Batch, DeviceSpec, Weights};

@@ -1,10 +1,18 @@
-//! Long-form generation on the peers' random-init DSG weights (fixtures/golden).
+//! Long-form generation, guided and not, on networks of the published DSG size: one initialised here
+//! (`Weights::init`, so these tests need no fixtures) and, with `OHGESTURE_FIXTURES`, the peers'
+//! random-init weights (fixtures/golden) too.
 use diffusion::Sampler;
 use generate::{generate, parse_emotion, Conditions, Options, Unconditional};
+use model::{ModelConfig, Variant, Weights};
 
-fn network() -> Option<model::Denoiser> {
-    let path = fileio::fixture("golden/dsg_random_init_state_dict.pt")?;
-    Some(model::Checkpoint::load(&path, None).unwrap().denoiser().unwrap())
+fn networks() -> Vec<model::Denoiser> {
+    let ours = Weights::init(ModelConfig::published(Variant::Dsg), 11);
+    let mut nets = vec![model::Denoiser::new(ours)];
+    if std::env::var_os("OHGESTURE_FIXTURES").is_some() {
+        let path = fileio::fixture("golden/dsg_random_init_state_dict.pt").expect("the fixtures are set");
+        nets.push(model::Checkpoint::load(&path, None).unwrap().denoiser().unwrap());
+    }
+    nets
 }
 
 /// Deterministic stand-in audio features `(frames, 1024)`: smooth curves, like interpolated WavLM.
@@ -33,10 +41,15 @@ fn run(net: &model::Denoiser, frames: usize, opts: &Options) -> Vec<f32> {
 
 #[test]
 fn any_length_gives_exactly_that_many_frames() {
-    let Some(net) = network() else { return };
-    let opts = options(&net, 1.0, 0);
+    for net in networks() {
+        any_length(&net);
+    }
+}
+
+fn any_length(net: &model::Denoiser) {
+    let opts = options(net, 1.0, 0);
     for frames in [10, 78, 80, 81] {
-        let out = run(&net, frames, &opts);
+        let out = run(net, frames, &opts);
         assert_eq!(out.len(), frames * 1141, "{frames} frames");
         assert!(out.iter().all(|v| v.is_finite()));
     }
@@ -44,25 +57,35 @@ fn any_length_gives_exactly_that_many_frames() {
 
 #[test]
 fn seeds_repeat_and_differ_and_guidance_matters() {
-    let Some(net) = network() else { return };
+    for net in networks() {
+        seeds_and_guidance(&net);
+    }
+}
+
+fn seeds_and_guidance(net: &model::Denoiser) {
     let frames = 40;
-    let base = run(&net, frames, &options(&net, 1.0, 7));
-    assert_eq!(base, run(&net, frames, &options(&net, 1.0, 7)), "one seed repeats");
-    assert_ne!(base, run(&net, frames, &options(&net, 1.0, 8)), "two seeds differ");
-    let guided = run(&net, frames, &options(&net, 2.5, 7));
+    let base = run(net, frames, &options(net, 1.0, 7));
+    assert_eq!(base, run(net, frames, &options(net, 1.0, 7)), "one seed repeats");
+    assert_ne!(base, run(net, frames, &options(net, 1.0, 8)), "two seeds differ");
+    let guided = run(net, frames, &options(net, 2.5, 7));
     let change = base.iter().zip(&guided).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
     assert!(change > 1e-3, "guidance 2.5 changed the output by only {change}");
-    let mut to_sad = options(&net, 2.5, 7);
+    let mut to_sad = options(net, 2.5, 7);
     to_sad.unconditional =
         Unconditional::Emotion(parse_emotion("sad", &net.weights.config.emotions, 1.0).unwrap());
-    assert_ne!(guided, run(&net, frames, &to_sad), "emotion interpolation is not the null condition");
+    assert_ne!(guided, run(net, frames, &to_sad), "emotion interpolation is not the null condition");
 }
 
 #[test]
 fn joins_are_no_rougher_than_the_inside_of_a_window() {
-    let Some(net) = network() else { return };
+    for net in networks() {
+        smooth_joins(&net);
+    }
+}
+
+fn smooth_joins(net: &model::Denoiser) {
     let frames = 230; // three windows: joins at timeline frames 72..80 and 152..160
-    let out = run(&net, frames, &options(&net, 1.0, 3));
+    let out = run(net, frames, &options(net, 1.0, 3));
     let step = |f: usize| -> f32 {
         let (a, b) = (&out[f * 1141..(f + 1) * 1141], &out[(f + 1) * 1141..(f + 2) * 1141]);
         a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f32>().sqrt()
