@@ -26,23 +26,11 @@ fn outputs(path: &Path) -> (Vec<usize>, Vec<f32>, Vec<f32>) {
 /// The library's x̂0 for the inputs of a golden case, conditional and null-conditioned.
 fn library(checkpoint: &Path, case: &Path) -> (Vec<f32>, Vec<f32>) {
     let net = model::Checkpoint::load(checkpoint, None).unwrap().denoiser().unwrap();
-    let mut npz = Npz::open(case).unwrap();
-    let x = npz.array::<f32>("x").unwrap().data;
-    let (t, seed) = (npz.array::<i64>("t").unwrap().data, npz.array::<f32>("seed").unwrap().data);
-    let (style, audio) = (npz.array::<f32>("style").unwrap().data, npz.array::<f32>("audio").unwrap().data);
-    let inputs = model::Inputs {
-        batch: 1,
-        frames: 88,
-        x: &x,
-        t: &t,
-        seed: &seed,
-        style: &style,
-        audio: &audio,
-        text: None,
-        mask_local: None,
-    };
+    let arrays = model::InputArrays::read_npz(case).unwrap();
+    let inputs = arrays.inputs().unwrap();
     let mut ws = model::Workspace::default();
-    let (mut cond, mut null) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+    let len = arrays.x.data.len();
+    let (mut cond, mut null) = (vec![0.0; len], vec![0.0; len]);
     net.forward(&inputs, &[false], &mut ws, &mut cond).unwrap();
     net.forward(&inputs, &[true], &mut ws, &mut null).unwrap();
     (cond, null)

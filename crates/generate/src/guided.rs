@@ -1,4 +1,5 @@
 use crate::{Options, Unconditional};
+use model::View;
 
 /// The network on one window's conditions: x̂0 from x_t. With guidance γ ≠ 1 the conditional and
 /// unconditional passes run as one batch of two and are blended with `diffusion::guide`.
@@ -79,15 +80,15 @@ impl Guided<'_> {
             self.x[b * n..(b + 1) * n].copy_from_slice(x_t);
         }
         self.t.fill(t_model as i64);
+        let c = self.net.config();
+        let (b, f, features) = (self.batch, self.frames, c.network.features);
         let inputs = model::Inputs {
-            batch: self.batch,
-            frames: self.frames,
-            x: &self.x,
-            t: &self.t,
-            seed: &self.seed,
-            style: &self.style,
-            audio: &self.audio,
-            text: self.text.as_deref(),
+            x: View::new("x", &self.x, [b, features, 1, f])?,
+            t: View::new("t", &self.t, [b])?,
+            seed: View::new("seed", &self.seed, [b, features, 1, c.network.seed_frames])?,
+            style: View::new("style", &self.style, [b, c.styles()])?,
+            audio: View::new("audio", &self.audio, [b, f, c.audio.dim])?,
+            text: self.text.as_deref().map(|t| View::new("text", t, [b, f, c.text.dim])).transpose()?,
             mask_local: None,
         };
         self.net.predict(&inputs, &self.uncond, &mut self.workspace, &mut self.out)?;

@@ -6,7 +6,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use model::checkpoint::keys;
-use model::{Denoiser, Inputs, ModelConfig, Tensor, TensorMap, Variant, Weights, Workspace};
+use model::{Denoiser, Inputs, ModelConfig, Tensor, TensorMap, Variant, View, Weights, Workspace};
 use std::hint::black_box;
 
 /// Deterministic values in [−scale, scale).
@@ -47,15 +47,14 @@ fn bench(c: &mut Criterion) {
             let audio = values(batch * frames * cfg.audio.dim, 3, 1.0);
             let text = variant.has_text().then(|| values(batch * frames * cfg.text.dim, 4, 0.3));
             let t: Vec<i64> = (0..batch as i64).map(|b| 500 + b).collect();
+            let (features, seed_frames) = (cfg.network.features, cfg.network.seed_frames);
             let inputs = Inputs {
-                batch,
-                frames,
-                x: &x,
-                t: &t,
-                seed: &seed,
-                style: &style,
-                audio: &audio,
-                text: text.as_deref(),
+                x: View::new("x", &x, [batch, features, 1, frames]).unwrap(),
+                t: View::new("t", &t, [batch]).unwrap(),
+                seed: View::new("seed", &seed, [batch, features, 1, seed_frames]).unwrap(),
+                style: View::new("style", &style, [batch, cfg.styles()]).unwrap(),
+                audio: View::new("audio", &audio, [batch, frames, cfg.audio.dim]).unwrap(),
+                text: text.as_deref().map(|t| View::new("text", t, [batch, frames, cfg.text.dim]).unwrap()),
                 mask_local: None,
             };
             let uncond: Vec<bool> = (0..batch).map(|b| b == 1).collect();

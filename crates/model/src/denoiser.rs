@@ -3,47 +3,52 @@
 use crate::attention::{local_attention, rotary, self_attention};
 use crate::kernels::{layer_norm, silu, Mat, MatMut};
 use crate::team;
+use crate::view::View;
 use crate::weights::{Linear, Weights};
 use crate::{Error, ModelConfig, Result};
 
-/// One batch of network inputs, in the peers' layouts (C order). `B` = batch, `F` = frames.
+/// One batch of network inputs, in the peers' layouts (C order), each a [`View`] that carries its
+/// dimensions. `B` = batch, `F` = frames; the network checks them against its configuration
+/// ([`Denoiser::check`]).
 #[derive(Clone, Copy)]
 pub struct Inputs<'a> {
-    pub batch: usize,
-    pub frames: usize,
-    /// Noisy motion x_t, `(B, features, 1, F)`.
-    pub x: &'a [f32],
-    /// Diffusion timestep per sample (0-based, below the timestep table size).
-    pub t: &'a [i64],
-    /// Seed motion, `(B, features, 1, seed_frames)`.
-    pub seed: &'a [f32],
-    /// Emotion weights, `(B, emotions)`.
-    pub style: &'a [f32],
-    /// Audio features, `(B, F, audio_dim)`.
-    pub audio: &'a [f32],
-    /// Word vectors, `(B, F, text_dim)`; required by text variants, rejected by `dsg`.
-    pub text: Option<&'a [f32]>,
-    /// Local-attention key mask, `(B, F)`, true = keep; `None` = all true (as at inference).
-    pub mask_local: Option<&'a [bool]>,
+    /// Noisy motion x_t, `[B, features, 1, F]`.
+    pub x: View<'a, f32, 4>,
+    /// Diffusion timestep per sample, `[B]` (0-based, below the timestep table size).
+    pub t: View<'a, i64, 1>,
+    /// Seed motion, `[B, features, 1, seed_frames]`.
+    pub seed: View<'a, f32, 4>,
+    /// Emotion weights, `[B, emotions]`.
+    pub style: View<'a, f32, 2>,
+    /// Audio features, `[B, F, audio_dim]`.
+    pub audio: View<'a, f32, 3>,
+    /// Word vectors, `[B, F, text_dim]`; required by text variants, rejected by `dsg`.
+    pub text: Option<View<'a, f32, 3>>,
+    /// Local-attention key mask, `[B, F]`, true = keep; `None` = all true (as at inference).
+    pub mask_local: Option<View<'a, bool, 2>>,
 }
 
 impl<'a> Inputs<'a> {
-    /// Sample `s` of the batch as a batch of one (lengths already checked).
+    /// `B`, from x_t.
+    pub fn batch(&self) -> usize {
+        self.x.dims()[0]
+    }
+
+    /// `F`, from x_t.
+    pub fn frames(&self) -> usize {
+        self.x.dims()[3]
+    }
+
+    /// Sample `s` of the batch as a batch of one.
     fn sample(&self, s: usize) -> Inputs<'a> {
-        let part = |v: &'a [f32]| {
-            let n = v.len() / self.batch;
-            &v[s * n..(s + 1) * n]
-        };
         Inputs {
-            batch: 1,
-            frames: self.frames,
-            x: part(self.x),
-            t: &self.t[s..s + 1],
-            seed: part(self.seed),
-            style: part(self.style),
-            audio: part(self.audio),
-            text: self.text.map(part),
-            mask_local: self.mask_local.map(|m| &m[s * self.frames..(s + 1) * self.frames]),
+            x: self.x.item(s),
+            t: self.t.item(s),
+            seed: self.seed.item(s),
+            style: self.style.item(s),
+            audio: self.audio.item(s),
+            text: self.text.map(|v| v.item(s)),
+            mask_local: self.mask_local.map(|v| v.item(s)),
         }
     }
 }
@@ -102,16 +107,17 @@ impl Denoiser {
         out: &mut [f32],
     ) -> Result<()> {
         self.check(inp)?;
-        if uncond.len() != inp.batch {
+        if uncond.len() != inp.batch() {
             return Err(Error::input(
                 "uncond",
-                format!("{} flags for a batch of {}", uncond.len(), inp.batch),
+                format!("{} flags for a batch of {}", uncond.len(), inp.batch()),
             ));
         }
-        if out.len() != inp.x.len() {
-            return Err(Error::input("out", format!("{} values, expected {}", out.len(), inp.x.len())));
+        if out.len() != inp.x.data().len() {
+            let message = format!("{} values, expected {}", out.len(), inp.x.data().len());
+            return Err(Error::input("out", message));
         }
-        if inp.batch > 1 {
+        if inp.batch() > 1 {
             return self.forward_split(inp, uncond, ws, out);
         }
         team::run(rayon::current_num_threads(), || self.forward_batch(inp, uncond, ws, out));
@@ -128,10 +134,10 @@ impl Denoiser {
         ws: &mut Workspace,
         out: &mut [f32],
     ) -> Result<()> {
-        ws.samples.resize_with(inp.batch, Workspace::default);
-        let per_sample = out.len() / inp.batch;
+        ws.samples.resize_with(inp.batch(), Workspace::default);
+        let per_sample = out.len() / inp.batch();
         let mut samples: Vec<_> = out.chunks_mut(per_sample).zip(ws.samples.iter_mut()).collect();
-        let threads = rayon::current_num_threads().min(inp.batch);
+        let threads = rayon::current_num_threads().min(inp.batch());
         team::run(threads, || {
             team::for_each_chunk_mut(&mut samples, 1, |s, sample| {
                 let (o, w) = &mut sample[0];
@@ -144,7 +150,7 @@ impl Denoiser {
     /// The pass over checked inputs.
     fn forward_batch(&self, inp: &Inputs<'_>, uncond: &[bool], ws: &mut Workspace, out: &mut [f32]) {
         let n = &self.weights.config.network;
-        let (b, f, d) = (inp.batch, inp.frames, n.latent);
+        let (b, f, d) = (inp.batch(), inp.frames(), n.latent);
         let tokens = f + 1;
         self.condition(inp, uncond, ws);
         self.fused_input(inp, ws);
@@ -156,7 +162,7 @@ impl Denoiser {
         let h = grow(&mut ws.h, b * tokens * d);
         let all_true = vec![true; f];
         for s in 0..b {
-            let mask = inp.mask_local.map_or(&all_true[..], |m| &m[s * f..(s + 1) * f]);
+            let mask = inp.mask_local.map_or(&all_true[..], |m| m.item(s).data());
             let frames_in = &mut local[s * f * d..(s + 1) * f * d];
             rotary(frames_in, d, head, &w.inv_freq, 0);
             let seq = &mut h[s * tokens * d..(s + 1) * tokens * d];
@@ -185,10 +191,10 @@ impl Denoiser {
     fn condition(&self, inp: &Inputs<'_>, uncond: &[bool], ws: &mut Workspace) {
         let w = &self.weights;
         let n = &w.config.network;
-        let (b, d) = (inp.batch, n.latent);
+        let (b, d) = (inp.batch(), n.latent);
         let pe = grow(&mut ws.tmp, 2 * b * d);
         let (pe, hidden) = pe.split_at_mut(b * d);
-        for (s, &t) in inp.t.iter().enumerate() {
+        for (s, &t) in inp.t.data().iter().enumerate() {
             let t = t as usize;
             pe[s * d..(s + 1) * d].copy_from_slice(&w.timestep_table[t * d..(t + 1) * d]);
         }
@@ -197,6 +203,7 @@ impl Denoiser {
         let cond = grow(&mut ws.cond, b * d);
         w.time2.apply(Mat::rows(hidden, b, d, d), MatMut::rows(cond, b, d, d));
         let (styles, seed_in) = (w.config.styles(), n.features * n.seed_frames);
+        let (style_of, seed_of) = (inp.style.data(), inp.seed.data());
         let mut emb = vec![0.0f32; d];
         for s in 0..b {
             let (style, seed) = emb.split_at_mut(n.style_latent);
@@ -207,8 +214,8 @@ impl Denoiser {
                 let one = |l: &Linear, x: &[f32], dst: &mut [f32], k: usize| {
                     l.apply(Mat::rows(x, 1, k, k), MatMut::rows(dst, 1, l.d_out, l.d_out))
                 };
-                one(&w.style, &inp.style[s * styles..(s + 1) * styles], style, styles);
-                one(&w.seed, &inp.seed[s * seed_in..(s + 1) * seed_in], seed, seed_in);
+                one(&w.style, &style_of[s * styles..(s + 1) * styles], style, styles);
+                one(&w.seed, &seed_of[s * seed_in..(s + 1) * seed_in], seed, seed_in);
             }
             cond[s * d..(s + 1) * d].iter_mut().zip(&emb).for_each(|(c, e)| *c += e);
         }
@@ -218,23 +225,23 @@ impl Denoiser {
     fn fused_input(&self, inp: &Inputs<'_>, ws: &mut Workspace) {
         let w = &self.weights;
         let n = &w.config.network;
-        let (b, f, d, a) = (inp.batch, inp.frames, n.latent, n.audio_latent);
+        let (b, f, d, a) = (inp.batch(), inp.frames(), n.latent, n.audio_latent);
         let width = w.fuse.d_in;
         let fused = grow(&mut ws.fused, b * f * width);
         for s in 0..b {
             for r in 0..f {
                 fused[(s * f + r) * width..][..d].copy_from_slice(&ws.cond[s * d..(s + 1) * d]);
             }
-            let x = &inp.x[s * n.features * f..(s + 1) * n.features * f];
+            let x = inp.x.item(s).data();
             let x_frames = Mat { data: x, rows: f, cols: n.features, rs: 1, cs: f };
             w.input.apply(x_frames, MatMut::rows(&mut fused[s * f * width + d..], f, d, width));
         }
         let rows = b * f;
         let audio_dst = MatMut::rows(&mut fused[2 * d..], rows, a, width);
-        w.audio.apply(Mat::rows(inp.audio, rows, w.audio.d_in, w.audio.d_in), audio_dst);
+        w.audio.apply(Mat::rows(inp.audio.data(), rows, w.audio.d_in, w.audio.d_in), audio_dst);
         if let (Some(text_lin), Some(text)) = (&w.text, inp.text) {
             let dst = MatMut::rows(&mut fused[2 * d..], rows, a, width);
-            text_lin.apply_add(Mat::rows(text, rows, text_lin.d_in, text_lin.d_in), dst);
+            text_lin.apply_add(Mat::rows(text.data(), rows, text_lin.d_in, text_lin.d_in), dst);
         }
     }
 
@@ -280,34 +287,26 @@ impl Denoiser {
 /// [`Denoiser::check`] against a configuration (shared with the GPU network).
 pub(crate) fn check_inputs(c: &ModelConfig, inp: &Inputs<'_>) -> Result<()> {
     let n = &c.network;
-    let (b, f) = (inp.batch, inp.frames);
-    let expect = |name: &str, got: usize, want: usize, layout: &str| {
-        if got == want {
-            Ok(())
-        } else {
-            Err(Error::input(name, format!("{got} values, expected {want} = {layout}")))
+    let (b, f) = (inp.batch(), inp.frames());
+    fn expect<const N: usize>(name: &str, got: [usize; N], want: [usize; N]) -> Result<()> {
+        match got == want {
+            true => Ok(()),
+            false => Err(Error::input(name, format!("dimensions {got:?}, expected {want:?}"))),
         }
-    };
+    }
     if f == 0 || f % n.local_window != 0 {
         return Err(Error::input(
             "x",
             format!("{f} frames is not a positive multiple of the local window {}", n.local_window),
         ));
     }
-    expect("x", inp.x.len(), b * n.features * f, &format!("({b}, {}, 1, {f})", n.features))?;
-    expect("t", inp.t.len(), b, &format!("({b},)"))?;
-    expect(
-        "seed",
-        inp.seed.len(),
-        b * n.features * n.seed_frames,
-        &format!("({b}, {}, 1, {})", n.features, n.seed_frames),
-    )?;
-    expect("style", inp.style.len(), b * c.styles(), &format!("({b}, {})", c.styles()))?;
-    expect("audio", inp.audio.len(), b * f * c.audio.dim, &format!("({b}, {f}, {})", c.audio.dim))?;
+    expect("x", inp.x.dims(), [b, n.features, 1, f])?;
+    expect("t", inp.t.dims(), [b])?;
+    expect("seed", inp.seed.dims(), [b, n.features, 1, n.seed_frames])?;
+    expect("style", inp.style.dims(), [b, c.styles()])?;
+    expect("audio", inp.audio.dims(), [b, f, c.audio.dim])?;
     match (inp.text, c.variant.has_text()) {
-        (Some(text), true) => {
-            expect("text", text.len(), b * f * c.text.dim, &format!("({b}, {f}, {})", c.text.dim))?
-        }
+        (Some(text), true) => expect("text", text.dims(), [b, f, c.text.dim])?,
         (None, true) => {
             return Err(Error::input("text", format!("the {} variant needs word vectors", c.variant)))
         }
@@ -315,9 +314,9 @@ pub(crate) fn check_inputs(c: &ModelConfig, inp: &Inputs<'_>) -> Result<()> {
         (None, false) => {}
     }
     if let Some(m) = inp.mask_local {
-        expect("mask_local", m.len(), b * f, &format!("({b}, {f})"))?;
+        expect("mask_local", m.dims(), [b, f])?;
     }
-    if let Some(t) = inp.t.iter().find(|&&t| t < 0 || t as usize >= n.timestep_table) {
+    if let Some(t) = inp.t.data().iter().find(|&&t| t < 0 || t as usize >= n.timestep_table) {
         return Err(Error::input("t", format!("timestep {t} outside 0..{}", n.timestep_table)));
     }
     Ok(())

@@ -190,15 +190,15 @@ mod tests {
         let seed = vec![0.5; b * n.features * n.seed_frames];
         let audio = vec![0.25; b * f * config.audio.dim];
         let text = vec![-0.5; b * f * config.text.dim];
+        let style = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0];
+        let view = |name, data, dims| crate::View::new(name, data, dims).unwrap();
         let inp = crate::Inputs {
-            batch: b,
-            frames: f,
-            x: &x,
-            t: &[3, 900],
-            seed: &seed,
-            style: &[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
-            audio: &audio,
-            text: Some(&text),
+            x: view("x", &x, [b, n.features, 1, f]),
+            t: crate::View::new("t", &[3, 900], [b]).unwrap(),
+            seed: view("seed", &seed, [b, n.features, 1, n.seed_frames]),
+            style: crate::View::new("style", &style, [b, 6]).unwrap(),
+            audio: crate::View::new("audio", &audio, [b, f, config.audio.dim]).unwrap(),
+            text: Some(crate::View::new("text", &text, [b, f, config.text.dim]).unwrap()),
             mask_local: None,
         };
         let mut out = vec![0.0; x.len()];

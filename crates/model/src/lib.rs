@@ -24,6 +24,7 @@ mod linear;
 pub mod net;
 mod predictor;
 mod tensor;
+mod view;
 mod weights;
 
 /// The CPU kernels, re-exported for the crates that build on the network (the training tape).
@@ -40,4 +41,5 @@ pub use init::{rotary_inv_freq, timestep_table};
 pub use input_arrays::InputArrays;
 pub use predictor::{open_predictor, Predictor};
 pub use tensor::{Tensor, TensorMap};
+pub use view::View;
 pub use weights::{EncoderLayer, LayerNorm, Linear, Weights};

@@ -213,34 +213,34 @@ impl Net {
     /// `uncond` (as [`crate::Denoiser::forward`]).
     pub fn infer(&self, inp: &Inputs<'_>, uncond: &[bool]) -> Result<Vec<f32>> {
         check_inputs(&self.fixed.config, inp)?;
-        if uncond.len() != inp.batch {
-            let message = format!("{} flags for a batch of {}", uncond.len(), inp.batch);
+        if uncond.len() != inp.batch() {
+            let message = format!("{} flags for a batch of {}", uncond.len(), inp.batch());
             return Err(Error::input("uncond", message));
         }
         let features = self.fixed.config.network.features;
-        let (b, f) = (inp.batch, inp.frames);
-        let mut x_t = vec![0.0; inp.x.len()];
+        let (b, f, x) = (inp.batch(), inp.frames(), inp.x.data());
+        let mut x_t = vec![0.0; x.len()];
         for s in 0..b {
             for c in 0..features {
                 for r in 0..f {
-                    x_t[(s * f + r) * features + c] = inp.x[(s * features + c) * f + r];
+                    x_t[(s * f + r) * features + c] = x[(s * features + c) * f + r];
                 }
             }
         }
-        let t: Vec<usize> = inp.t.iter().map(|&t| t as usize).collect();
+        let t: Vec<usize> = inp.t.data().iter().map(|&t| t as usize).collect();
         let keep: Vec<bool> = uncond.iter().map(|u| !u).collect();
         let batch = Batch {
             batch: b,
             x_t: &x_t,
             t: &t,
-            seed: inp.seed,
-            style: inp.style,
-            audio: inp.audio,
-            text: inp.text,
+            seed: inp.seed.data(),
+            style: inp.style.data(),
+            audio: inp.audio.data(),
+            text: inp.text.map(|v| v.data()),
             keep_style: &keep,
             keep_seed: &keep,
         };
-        let y = self.forward(&batch, inp.mask_local).swap_dims(1, 2); // [B, features, F]
+        let y = self.forward(&batch, inp.mask_local.map(|v| v.data())).swap_dims(1, 2); // [B, features, F]
         y.into_data()
             .try_into_vec::<f32>()
             .map_err(|e| Error::input("device", format!("reading the output back: {e:?}")))

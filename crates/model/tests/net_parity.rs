@@ -5,7 +5,7 @@
 //! opens).
 #![cfg(feature = "burn")]
 
-use fileio::fixture;
+use fileio::{fixture, Array};
 use model::net::{self, Net};
 use model::{Checkpoint, Denoiser, DeviceSpec, InputArrays, ModelConfig, Variant, Weights, Workspace};
 
@@ -29,8 +29,8 @@ fn devices() -> Vec<DeviceSpec> {
 }
 
 fn cpu_forward(cpu: &Denoiser, case: &InputArrays, uncond: &[bool]) -> Vec<f32> {
-    let mut out = vec![0.0; case.x.len()];
-    cpu.forward(&case.inputs(), uncond, &mut Workspace::default(), &mut out).unwrap();
+    let mut out = vec![0.0; case.x.data.len()];
+    cpu.forward(&case.inputs().unwrap(), uncond, &mut Workspace::default(), &mut out).unwrap();
     out
 }
 
@@ -44,7 +44,7 @@ fn check(checkpoint: &str, cases: &[(&str, &str, bool)]) {
             let Some(case_path) = fixture(case_name) else { return };
             let case = InputArrays::read_npz(&case_path).unwrap();
             let flags = vec![uncond; case.batch()];
-            let got = burn.infer(&case.inputs(), &flags).unwrap();
+            let got = burn.infer(&case.inputs().unwrap(), &flags).unwrap();
             let want = fileio::Npz::open(&case_path).unwrap().array::<f32>(member).unwrap().data;
             let (golden, cpu_to_burn) =
                 (max_diff(&got, &want), max_diff(&cpu_forward(&cpu, &case, &flags), &got));
@@ -93,7 +93,7 @@ fn ohgesture_cpu_matches_the_reference() {
     for spec in devices() {
         let burn = Net::new(&weights, &net::open(spec).unwrap());
         for uncond in [[false, true], [true, false]] {
-            let got = burn.infer(&case.inputs(), &uncond).unwrap();
+            let got = burn.infer(&case.inputs().unwrap(), &uncond).unwrap();
             let diff = max_diff(&cpu_forward(&cpu, &case, &uncond), &got);
             eprintln!("{spec} ohgesture {uncond:?}: the CPU network {diff:e} from it");
             assert!(diff <= TOL, "{spec}: {diff}");
@@ -119,14 +119,16 @@ fn random_inputs(c: &ModelConfig, batch: usize) -> InputArrays {
         style[s * c.styles() + s % c.styles()] = 1.0;
     }
     InputArrays {
-        shape: vec![batch, n.features, 1, f],
-        x: values(batch * n.features * f),
-        t: (0..batch as i64).map(|s| 17 + 400 * s).collect(),
-        seed: values(batch * n.features * n.seed_frames),
-        style,
-        audio: values(batch * f * c.audio.dim),
-        text: Some(values(batch * f * c.text.dim)),
-        mask_local: Some((0..batch * f).map(|i| i % 3 != 1).collect()),
+        x: Array::new(vec![batch, n.features, 1, f], values(batch * n.features * f)),
+        t: Array::new(vec![batch], (0..batch as i64).map(|s| 17 + 400 * s).collect()),
+        seed: Array::new(
+            vec![batch, n.features, 1, n.seed_frames],
+            values(batch * n.features * n.seed_frames),
+        ),
+        style: Array::new(vec![batch, c.styles()], style),
+        audio: Array::new(vec![batch, f, c.audio.dim], values(batch * f * c.audio.dim)),
+        text: Some(Array::new(vec![batch, f, c.text.dim], values(batch * f * c.text.dim))),
+        mask_local: Some(Array::new(vec![batch, f], (0..batch * f).map(|i| i % 3 != 1).collect())),
     }
 }
 

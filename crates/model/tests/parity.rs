@@ -1,7 +1,7 @@
 //! Parity of the forward pass with the peers' PyTorch outputs (golden/MANIFEST.md §1–2, max |Δ| ≤ 1e-4),
 //! loading the golden weights directly and again after a round trip through a checkpoint folder.
 
-use fileio::fixture;
+use fileio::{fixture, Array};
 use model::{Checkpoint, Denoiser, InputArrays, Variant, Workspace};
 use std::path::Path;
 
@@ -18,8 +18,8 @@ fn max_diff(a: &[f32], b: &[f32]) -> f32 {
 }
 
 fn run(net: &Denoiser, case: &InputArrays, uncond: bool, ws: &mut Workspace) -> Vec<f32> {
-    let mut out = vec![0.0; case.x.len()];
-    net.forward(&case.inputs(), &vec![uncond; case.batch()], ws, &mut out).unwrap();
+    let mut out = vec![0.0; case.x.data.len()];
+    net.forward(&case.inputs().unwrap(), &vec![uncond; case.batch()], ws, &mut out).unwrap();
     out
 }
 
@@ -102,9 +102,9 @@ fn guidance_pair_as_one_batch_equals_two_passes() {
     let net = Checkpoint::load(&pt, None).unwrap().denoiser().unwrap();
     let one = InputArrays::read_npz(&c1).unwrap();
     let pair = one.doubled();
-    let mut out = vec![0.0; pair.x.len()];
-    net.forward(&pair.inputs(), &[false, true], &mut Workspace::default(), &mut out).unwrap();
-    let half = one.x.len();
+    let mut out = vec![0.0; pair.x.data.len()];
+    net.forward(&pair.inputs().unwrap(), &[false, true], &mut Workspace::default(), &mut out).unwrap();
+    let half = one.x.data.len();
     assert_close("pair:cond", &out[..half], &golden(&c1, "out"));
     assert_close("pair:uncond", &out[half..], &golden(&c1, "out_uncond"));
 }
@@ -118,7 +118,11 @@ fn text_changes_the_output_of_text_variants() {
         return;
     };
     let case = InputArrays::read_npz(&c1).unwrap();
-    let silent = InputArrays { text: Some(vec![0.0; case.text.as_ref().unwrap().len()]), ..case.clone() };
+    let text = case.text.as_ref().unwrap();
+    let silent = InputArrays {
+        text: Some(Array::new(text.shape.clone(), vec![0.0; text.data.len()])),
+        ..case.clone()
+    };
     let mut ws = Workspace::default();
     for variant in [Variant::OhgestureCompat, Variant::Ohgesture] {
         let net = Checkpoint::load(&st, Some(variant)).unwrap().denoiser().unwrap();
@@ -140,7 +144,7 @@ fn attention_over_time_differs_from_per_token_and_reaches_the_past_only_through_
     // temporal one changes every frame.
     let mut poked = case.clone();
     for feat in 0..1141 {
-        poked.x[feat * 88 + 60] += 1.0;
+        poked.x.data[feat * 88 + 60] += 1.0;
     }
     let mut ws = Workspace::default();
     let changed_frames = |variant: Variant, ws: &mut Workspace| -> Vec<usize> {

@@ -6,7 +6,7 @@ mod common;
 
 use common::{config, tiny, windows};
 use model::checkpoint::MODEL_FILE;
-use model::{Checkpoint, Denoiser, Inputs, Variant, Workspace};
+use model::{Checkpoint, Denoiser, Inputs, Variant, View, Workspace};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use train::run_dir::{self, OPTIMIZER_FILE};
@@ -120,15 +120,14 @@ fn a_run_folder_is_a_checkpoint_that_runs() {
     let audio = vec![0.2; n.frames * c.model.audio.dim];
     let text = vec![0.3; n.frames * c.model.text.dim];
     let style = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    let (f, m) = (n.frames, &c.model);
     let inp = Inputs {
-        batch: 1,
-        frames: n.frames,
-        x: &x,
-        t: &[10],
-        seed: &seed,
-        style: &style,
-        audio: &audio,
-        text: Some(&text),
+        x: View::new("x", &x, [1, n.features, 1, f]).unwrap(),
+        t: View::new("t", &[10], [1]).unwrap(),
+        seed: View::new("seed", &seed, [1, n.features, 1, n.seed_frames]).unwrap(),
+        style: View::new("style", &style, [1, style.len()]).unwrap(),
+        audio: View::new("audio", &audio, [1, f, m.audio.dim]).unwrap(),
+        text: Some(View::new("text", &text, [1, f, m.text.dim]).unwrap()),
         mask_local: None,
     };
     let mut out = vec![0.0; x.len()];

@@ -5,7 +5,7 @@ mod common;
 
 use common::{tiny, to_feature_major, Owned};
 use fileio::{fixture, Npz};
-use model::{Checkpoint, Denoiser, Inputs, Variant, Weights, Workspace};
+use model::{Checkpoint, Denoiser, Inputs, Variant, View, Weights, Workspace};
 use train::Tape;
 
 /// Max |Δ| between the tape's x̂0 and the denoiser's on `batch`; both dropouts of a sample follow `uncond`.
@@ -15,15 +15,14 @@ fn max_diff(w: &Weights, batch: &Owned) -> f32 {
     let ours = to_feature_major(Tape::default().forward(w, &batch.view()), b, f, d);
     let x = to_feature_major(&batch.x_t, b, f, d);
     let t: Vec<i64> = batch.t.iter().map(|&t| t as i64).collect();
+    let c = &w.config;
     let inputs = Inputs {
-        batch: b,
-        frames: f,
-        x: &x,
-        t: &t,
-        seed: &batch.seed,
-        style: &batch.style,
-        audio: &batch.audio,
-        text: batch.text.as_deref(),
+        x: View::new("x", &x, [b, d, 1, f]).unwrap(),
+        t: View::new("t", &t, [b]).unwrap(),
+        seed: View::new("seed", &batch.seed, [b, d, 1, n.seed_frames]).unwrap(),
+        style: View::new("style", &batch.style, [b, c.styles()]).unwrap(),
+        audio: View::new("audio", &batch.audio, [b, f, c.audio.dim]).unwrap(),
+        text: batch.text.as_deref().map(|t| View::new("text", t, [b, f, c.text.dim]).unwrap()),
         mask_local: None,
     };
     let uncond: Vec<bool> = batch.keep_style.iter().map(|k| !k).collect();

@@ -64,15 +64,16 @@ pub fn denoise(args: DenoiseArgs) -> anyhow::Result<()> {
     let pair = arrays.doubled();
     let uncond: Vec<bool> = (0..2 * batch).map(|i| i >= batch).collect();
     let start = Instant::now();
-    let mut out = vec![0f32; pair.x.len()];
-    net.predict(&pair.inputs(), &uncond, &mut Workspace::default(), &mut out)
-        .with_context(|| format!("{}: inputs do not fit the {variant} network", args.inputs.display()))?;
+    let mut out = vec![0f32; pair.x.data.len()];
+    let misfit = || format!("{}: inputs do not fit the {variant} network", args.inputs.display());
+    let inputs = pair.inputs().with_context(misfit)?;
+    net.predict(&inputs, &uncond, &mut Workspace::default(), &mut out).with_context(misfit)?;
     let ms = start.elapsed().as_secs_f64() * 1e3;
-    let (cond, null) = out.split_at(arrays.x.len());
-    write_npz(&args.output, &arrays.shape, &[("out", cond), ("out_uncond", null)])?;
+    let (cond, null) = out.split_at(arrays.x.data.len());
+    write_npz(&args.output, &arrays.x.shape, &[("out", cond), ("out_uncond", null)])?;
     if args.json {
         let summary = serde_json::json!({
-            "variant": variant.to_string(), "device": args.device.to_string(), "batch": batch, "frames": arrays.shape.last(),
+            "variant": variant.to_string(), "device": args.device.to_string(), "batch": batch, "frames": arrays.frames(),
             "output": args.output, "arrays": ["out", "out_uncond"], "milliseconds": ms,
         });
         println!("{summary}");
