@@ -14,32 +14,8 @@ mod stft;
 pub use mel::{hz_to_mel_slaney, mel_filterbank, mel_to_hz_slaney, MelFilterbank};
 pub use stft::{hann_periodic, n_frames, PowerStft};
 
-/// A dense row-major matrix of f64 (rows × cols).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Matrix {
-    pub rows: usize,
-    pub cols: usize,
-    pub data: Vec<f64>,
-}
-
-impl Matrix {
-    pub fn zeros(rows: usize, cols: usize) -> Self {
-        Self { rows, cols, data: vec![0.0; rows * cols] }
-    }
-    pub fn row(&self, r: usize) -> &[f64] {
-        &self.data[r * self.cols..(r + 1) * self.cols]
-    }
-    pub fn get(&self, r: usize, c: usize) -> f64 {
-        self.data[r * self.cols + c]
-    }
-    pub fn set(&mut self, r: usize, c: usize, v: f64) {
-        self.data[r * self.cols + c] = v;
-    }
-    /// The values as f32, in the same order.
-    pub fn to_f32(&self) -> Vec<f32> {
-        self.data.iter().map(|&v| v as f32).collect()
-    }
-}
+/// A spectrum or a feature matrix: f64, row-major, bins or bands × frames as librosa lays them out.
+pub type Matrix = crate::Mat<f64>;
 
 /// Parameters of a mel spectrogram (librosa `melspectrogram` with `power=2`, `center=True`).
 #[derive(Debug, Clone, Copy, PartialEq)]
