@@ -94,6 +94,7 @@ fn as_flags(err: &anyhow::Error) -> String {
         e.downcast_ref::<generate::Error>().and_then(generate::Error::setting).is_some()
             || e.downcast_ref::<diffusion::Error>().is_some()
             || e.downcast_ref::<generate::EmotionError>().is_some()
+            || e.downcast_ref::<data::Error>().and_then(data::Error::setting).is_some()
     };
     let parts: Vec<String> =
         err.chain().map(|e| if setting(e) { format!("--{e}") } else { e.to_string() }).collect();

@@ -59,7 +59,8 @@ fn bad_input_fails_with_a_message() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("nowhere: no such folder"));
     let out = ohgesture(&["prepare", "--zeggs", path(tmp.path()), "-o", "d", "--styles", "Speech=Calm"]);
-    assert!(String::from_utf8_lossy(&out.stderr).contains("'Calm' is not an emotion"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("error: --styles 'Speech=Calm': 'Calm' is not an emotion"), "{err}");
     let help = ohgesture(&["prepare", "--help"]);
     assert!(String::from_utf8_lossy(&help.stdout).contains("ohgesture prepare --zeggs"));
 }

@@ -31,8 +31,10 @@ pub enum Error {
     Untimed { path: PathBuf },
     #[error("{}:{line}: {message}", path.display())]
     Csv { path: PathBuf, line: usize, message: String },
-    #[error("--styles: {0}")]
-    Styles(String),
+    /// A bad setting (`fps`, `jobs`, `styles`), named as the command line's flags name it; the message
+    /// starts with the name.
+    #[error("{name} {message}")]
+    Setting { name: &'static str, message: String },
     #[error("{0}")]
     Options(String),
     #[error("{}: {message}", path.display())]
@@ -45,6 +47,16 @@ pub enum Error {
     File(#[from] fileio::Error),
     #[error("{count} of the takes failed; the first: {first}{others}")]
     Takes { count: usize, first: Box<Error>, others: String },
+}
+
+impl Error {
+    /// The setting at fault, for [`Error::Setting`].
+    pub fn setting(&self) -> Option<&'static str> {
+        match self {
+            Error::Setting { name, .. } => Some(name),
+            _ => None,
+        }
+    }
 }
 
 pub type Result<T> = std::result::Result<T, Error>;

@@ -188,7 +188,7 @@ fn check_options(o: &PrepareOptions) -> Result<()> {
     }
     let fps = o.features.fps;
     if !(fps.is_finite() && fps > 0.0) {
-        return Err(Error::Options(format!("--fps {fps} must be a positive number")));
+        return Err(Error::Setting { name: "fps", message: format!("{fps}: expected a positive number") });
     }
     if matches!(o.features.audio, AudioEncoder::Wavlm { .. }) && fps != 20.0 {
         return Err(Error::Options(format!(
@@ -196,7 +196,7 @@ fn check_options(o: &PrepareOptions) -> Result<()> {
         )));
     }
     if o.jobs == Some(0) {
-        return Err(Error::Options("--jobs must be at least 1".into()));
+        return Err(Error::Setting { name: "jobs", message: "0: expected at least 1".into() });
     }
     Ok(())
 }
@@ -263,7 +263,7 @@ fn run_takes(takes: &[Take], cache: &TakeCache, options: &PrepareOptions) -> Res
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()
-            .map_err(|e| Error::Options(format!("--jobs {n}: {e}")))?
+            .map_err(|e| Error::Setting { name: "jobs", message: format!("{n}: {e}") })?
             .install(work),
         None => work(),
     };

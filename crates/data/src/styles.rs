@@ -19,13 +19,13 @@ impl StyleMap {
         for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
             let (style, emotion) = item
                 .split_once('=')
-                .ok_or_else(|| Error::Styles(format!("'{item}' is not Style=Emotion")))?;
+                .ok_or_else(|| styles_error(spec, format!("'{item}' is not Style=Emotion")))?;
             let (style, emotion) = (style.trim(), emotion.trim());
             let index = emotion_index(emotion).ok_or_else(|| {
-                Error::Styles(format!("'{emotion}' is not an emotion (one of {})", EMOTIONS.join(", ")))
+                styles_error(spec, format!("'{emotion}' is not an emotion (one of {})", EMOTIONS.join(", ")))
             })?;
             if style.is_empty() || style.contains('_') {
-                return Err(Error::Styles(format!("'{style}' is not a style name (no '_', not empty)")));
+                return Err(styles_error(spec, format!("'{style}' is not a style name (no '_', not empty)")));
             }
             extra.insert(style.to_lowercase(), index);
         }
@@ -36,6 +36,10 @@ impl StyleMap {
     pub fn emotion_of(&self, style: &str) -> Option<usize> {
         self.extra.get(&style.to_lowercase()).copied().or_else(|| emotion_index(style))
     }
+}
+
+fn styles_error(spec: &str, what: String) -> Error {
+    Error::Setting { name: "styles", message: format!("'{spec}': {what}") }
 }
 
 /// Index of an emotion name in [`EMOTIONS`] (case-insensitive).
