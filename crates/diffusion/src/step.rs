@@ -20,6 +20,22 @@ impl Sampler {
         }
         Ok(Self::Ddim { eta })
     }
+
+    /// `ddpm` or `ddim`, as the command line and the service name the samplers.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Ddpm => "ddpm",
+            Self::Ddim { .. } => "ddim",
+        }
+    }
+
+    /// DDIM's η (DDPM has none: 0).
+    pub fn eta(self) -> f64 {
+        match self {
+            Self::Ddpm => 0.0,
+            Self::Ddim { eta } => eta,
+        }
+    }
 }
 
 /// Classifier-free guidance as the paper writes it: x̂0 = γ·G(c) + (1 − γ)·G(c∅), written into `cond`.

@@ -32,16 +32,12 @@ pub struct Sampling {
 impl Default for Sampling {
     fn default() -> Self {
         let s = Settings::interactive();
-        let (sampler, eta) = match s.sampler {
-            Sampler::Ddim { eta } => ("ddim", eta),
-            Sampler::Ddpm => ("ddpm", 0.0),
-        };
         Self {
             emotion: s.emotion,
             intensity: s.intensity,
-            sampler: sampler.into(),
+            sampler: s.sampler.name().into(),
             steps: s.steps,
-            eta,
+            eta: s.sampler.eta(),
             guidance: s.guidance,
             seed: s.seed,
         }

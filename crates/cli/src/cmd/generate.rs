@@ -60,13 +60,13 @@ pub struct GenerateArgs {
     /// c∅, so γ moves from it (γ = 0) to --emotion (γ = 1) and beyond.
     #[arg(long)]
     interpolate_from: Option<String>,
-    #[arg(long, value_enum, default_value = "ddim")]
+    #[arg(long, value_enum, default_value = Settings::default().sampler.name())]
     sampler: SamplerName,
     /// Reverse steps (the schedule has 1000; fewer respaces it).
     #[arg(long, default_value_t = Settings::default().steps)]
     steps: usize,
     /// DDIM η: 0 deterministic, 1 as noisy as DDPM.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = Settings::default().sampler.eta())]
     eta: f64,
     /// Random seed: the same seed gives the same motion.
     #[arg(long, default_value_t = Settings::default().seed)]
