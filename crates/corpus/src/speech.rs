@@ -215,7 +215,7 @@ mod tests {
     fn stressed_syllables_are_detected_onsets() {
         for e in Emotion::TAKE_ORDER {
             let prosody = e.prosody();
-            let mut rng = Rng::new(11, e as u64);
+            let mut rng = Rng::new(11, e.take_rank() as u64);
             let u = plan(20.0, &prosody, &mut rng);
             let wave = synthesize(&u, &prosody, &mut rng);
             let onsets = audio::onset::onset_detect(&wave, SAMPLE_RATE_HZ).times_s;

@@ -10,6 +10,12 @@ use crate::textgrid::Word;
 use motion::{Bvh, BvhError};
 use std::path::Path;
 
+/// The first of the three random streams (speech plan, synthesis, gesture) of take `index` of
+/// `emotion`. Keyed by the take rank, not the one-hot index: the streams every corpus was written with.
+fn first_stream(emotion: Emotion, index: u64) -> u64 {
+    ((emotion.take_rank() as u64) << 32 | index) * 3
+}
+
 /// A generated take.
 #[derive(Debug, Clone)]
 pub struct Take {
@@ -65,7 +71,7 @@ pub fn generate_voiced(
     index: u64,
     duration_s: f64,
 ) -> Result<Take, BvhError> {
-    let stream = ((emotion as u64) << 32 | index) * 3;
+    let stream = first_stream(emotion, index);
     let prosody = voice.prosody();
     let utterance = prosody::plan(duration_s, &prosody, &mut Rng::new(seed, stream));
     let samples = speech::synthesize(&utterance, &prosody, &mut Rng::new(seed, stream + 1));
@@ -110,6 +116,13 @@ mod tests {
         let onsets = audio::onset::onset_detect(&take.samples, 16_000).times_s;
         let shifted: Vec<f64> = onsets.iter().map(|o| (o + shift_s) % take.duration_s).collect();
         beat_consistency(&upper, 0..upper.frames, &shifted, None, &BeatParams::default()).unwrap().score
+    }
+
+    #[test]
+    fn streams_are_those_corpora_were_written_with() {
+        assert_eq!(first_stream(Emotion::Neutral, 0), 0);
+        assert_eq!(first_stream(Emotion::Sad, 2), ((1 << 32) + 2) * 3);
+        assert_eq!(first_stream(Emotion::Angry, 7), ((5 << 32) + 7) * 3);
     }
 
     #[test]
