@@ -191,11 +191,10 @@ mod tests {
         let audio = vec![0.25; b * f * config.audio.dim];
         let text = vec![-0.5; b * f * config.text.dim];
         let style = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0];
-        let view = |name, data, dims| crate::View::new(name, data, dims).unwrap();
         let inp = crate::Inputs {
-            x: view("x", &x, [b, n.features, 1, f]),
+            x: crate::View::new("x", &x, [b, n.features, 1, f]).unwrap(),
             t: crate::View::new("t", &[3, 900], [b]).unwrap(),
-            seed: view("seed", &seed, [b, n.features, 1, n.seed_frames]),
+            seed: crate::View::new("seed", &seed, [b, n.features, 1, n.seed_frames]).unwrap(),
             style: crate::View::new("style", &style, [b, 6]).unwrap(),
             audio: crate::View::new("audio", &audio, [b, f, config.audio.dim]).unwrap(),
             text: Some(crate::View::new("text", &text, [b, f, config.text.dim]).unwrap()),

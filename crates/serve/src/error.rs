@@ -44,11 +44,13 @@ impl ApiError {
     /// The error of a generation, by whose fault it is.
     pub fn from_generate(err: generate::Error) -> Self {
         use generate::Error as E;
+        if let Some(field) = err.setting() {
+            return Self::bad_field(field, err.to_string());
+        }
         match err {
-            E::Emotion(_) | E::Diffusion(_) => {
-                Self::bad_field(err.setting().expect("a setting's error"), err.to_string())
+            E::Input { .. } | E::Emotion(_) | E::Diffusion(_) | E::Text(_) => {
+                Self::bad_request(err.to_string())
             }
-            E::Input { .. } | E::Text(_) => Self::bad_request(err.to_string()),
             E::Deadline => {
                 Self::new(StatusCode::GATEWAY_TIMEOUT, "the generation ran past this server's time limit")
             }
