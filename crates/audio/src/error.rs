@@ -20,6 +20,20 @@ pub enum Error {
     Weights { path: PathBuf, what: String },
     #[error("{what}")]
     Input { what: String },
+    /// A setting out of its range; `name` is the setting as the CLI's flags and the service's fields
+    /// spell it, and the message starts with it.
+    #[error("{name} {value}: expected {expected}")]
+    InvalidSetting { name: &'static str, value: String, expected: String },
+}
+
+impl Error {
+    /// The setting at fault, for [`Error::InvalidSetting`].
+    pub fn setting(&self) -> Option<&'static str> {
+        match self {
+            Error::InvalidSetting { name, .. } => Some(name),
+            _ => None,
+        }
+    }
 }
 
 pub type Result<T> = std::result::Result<T, Error>;

@@ -157,8 +157,9 @@ fn whole_files_go_window_by_window_with_the_peers_conventions() {
 fn too_short_input_and_bad_layers_are_errors() {
     let Some((model, _, _)) = small_model() else { return };
     assert!(model.forward(&[0.1; 399], false).unwrap_err().to_string().contains("at least 400 samples"));
-    let err = model.features(&[0.1; 16_000], Layer::Hidden(3)).unwrap_err().to_string();
-    assert!(err.contains("0..=2"), "{err}");
+    let err = model.features(&[0.1; 16_000], Layer::Hidden(3)).unwrap_err();
+    assert_eq!(err.setting(), Some("layer"));
+    assert_eq!(err.to_string(), "layer 3: expected a hidden state of this WavLM, 0 to 2");
     let empty = model.encode_motion_rate(&[0.0; 700], Layer::Last, &mut |_, _| {}).unwrap();
     assert_eq!(empty.rows, 0);
 }

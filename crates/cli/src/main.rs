@@ -95,9 +95,26 @@ fn as_flags(err: &anyhow::Error) -> String {
             || e.downcast_ref::<diffusion::Error>().is_some()
             || e.downcast_ref::<generate::EmotionError>().is_some()
             || e.downcast_ref::<data::Error>().and_then(data::Error::setting).is_some()
+            || e.downcast_ref::<audio::Error>().and_then(audio::Error::setting).is_some()
+            || e.downcast_ref::<motion::features::FeatureError>()
+                .and_then(motion::features::FeatureError::setting)
+                .is_some()
     };
-    let parts: Vec<String> =
-        err.chain().map(|e| if setting(e) { format!("--{e}") } else { e.to_string() }).collect();
+    // An error that a setting would resolve (which TextGrid tier holds the words, listening beyond
+    // loopback) names its flag.
+    let resolved_by = |e: &(dyn std::error::Error + 'static)| {
+        e.downcast_ref::<text::Error>()
+            .and_then(text::Error::setting)
+            .or_else(|| e.downcast_ref::<serve::ListenError>()?.setting())
+    };
+    let parts: Vec<String> = err
+        .chain()
+        .map(|e| match resolved_by(e) {
+            _ if setting(e) => format!("--{e}"),
+            Some(flag) => format!("{e} (see --{flag})"),
+            None => e.to_string(),
+        })
+        .collect();
     parts.join(": ")
 }
 

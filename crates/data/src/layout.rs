@@ -118,7 +118,7 @@ fn classify(
     let name = TakeName::parse(stem).ok_or("the name is not NNN_Style_k[_mirror]_x_r (no style field)")?;
     let emotion = styles.emotion_of(&name.style).ok_or_else(|| {
         format!(
-            "style '{}' is not one of the six emotions (map it with --styles {}=Emotion)",
+            "style '{}' is not one of the six emotions (map it to one in the styles: {}=Emotion)",
             name.style, name.style
         )
     })?;

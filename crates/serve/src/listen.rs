@@ -11,12 +11,23 @@ use tokio::net::{TcpListener, TcpStream};
 
 #[derive(Debug, thiserror::Error)]
 pub enum ListenError {
-    #[error("{0} is not a loopback address; pass --public to listen on other interfaces")]
+    /// Other interfaces are served only when the `public` setting says so.
+    #[error("{0} is not a loopback address, and listening on other interfaces was not asked for")]
     NotLoopback(SocketAddr),
     #[error("binding {addr}: {source}")]
     Bind { addr: SocketAddr, source: std::io::Error },
     #[error("serving: {0}")]
     Io(#[from] std::io::Error),
+}
+
+impl ListenError {
+    /// The setting that would resolve this error (`public`, for another interface).
+    pub fn setting(&self) -> Option<&'static str> {
+        match self {
+            ListenError::NotLoopback(_) => Some("public"),
+            _ => None,
+        }
+    }
 }
 
 /// Time a client has to send a request's head, unless told otherwise.

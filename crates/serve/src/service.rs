@@ -195,9 +195,7 @@ fn align_transcript(app: &Service, bytes: &[u8], frames: usize) -> Result<Vec<f3
         return Err(ApiError::bad_request("transcript: this model has no text input"));
     }
     let Some(vectors) = &app.vectors else {
-        return Err(ApiError::bad_request(
-            "transcript: this server has no word vectors (start it with --vectors)",
-        ));
+        return Err(ApiError::bad_request("transcript: this server was started without word vectors"));
     };
     let text = text::decode(bytes)
         .map_err(|e| ApiError::bad_request(e.at(std::path::Path::new("transcript")).to_string()))?;

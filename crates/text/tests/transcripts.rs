@@ -54,9 +54,11 @@ fn speech_fixtures_parse() {
 #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn speaker_tiers_need_a_choice() {
     let Some(path) = fileio::fixture("speech/mfa_michaelandsickmichael.TextGrid") else { return };
-    let err = read_transcript(&path, &ReadOptions::default()).unwrap_err().to_string();
+    let err = read_transcript(&path, &ReadOptions::default()).unwrap_err();
+    assert_eq!(err.setting(), Some("tier"), "the error names the setting that resolves it");
+    let err = err.to_string();
     assert!(err.contains("\"michael\" (7 intervals)") && err.contains("\"sickmichael\""), "{err}");
-    assert!(err.contains("--tier"), "{err}");
+    assert!(!err.contains("--"), "a library speaks no flags: {err}");
     let t = read("speech/mfa_michaelandsickmichael.TextGrid", Some("michael")).unwrap();
     // Utterance intervals are split into words sharing the interval by character length.
     assert_eq!(&labels(&t)[..3], ["this", "is", "the"]);

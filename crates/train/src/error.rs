@@ -23,6 +23,10 @@ pub enum Error {
     Run { path: PathBuf, message: String },
     #[error("{path}: {source}")]
     Io { path: PathBuf, source: std::io::Error },
+    #[error("{path}: as the initial weights: {source}")]
+    Init { path: PathBuf, source: model::Error },
+    #[error(transparent)]
+    Dataset(#[from] data::Error),
     #[error(transparent)]
     Model(#[from] model::Error),
     #[error(transparent)]

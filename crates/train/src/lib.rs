@@ -11,6 +11,7 @@
 //! * [`WindowSource`]: what a dataset implements; [`InMemoryWindows`] holds windows in memory.
 //! * [`train()`]: the training loop with checkpoints, validation, logs and exact resume; the run folder
 //!   layout is in [`run_dir`].
+//! * [`train_on_dataset`]: a run on a dataset folder of `data::prepare`, as `ohgesture train` starts it.
 //!
 //! ```no_run
 //! # fn demo(data: &dyn train::WindowSource, valid: Option<&dyn train::WindowSource>) -> train::Result<()> {
@@ -18,7 +19,7 @@
 //! let config = train::TrainConfig::read("train.toml".as_ref())?;
 //! let stop = AtomicBool::new(false); // set by a Ctrl-C handler: save and return
 //! let devices = [model::DeviceSpec::Cpu];
-//! let opts = train::TrainOptions { resume: false, init: None, stats: None, stop: &stop, devices: &devices };
+//! let opts = train::TrainOptions { resume: false, init: None, stats: None, stop: &stop, deadline: None, devices: &devices };
 //! let summary = train::train(data, valid, &config, "RUN".as_ref(), opts, &mut |p| {
 //!     println!("step {}/{}: loss {:.4} ({:.1} samples/s)", p.step, p.steps, p.loss, p.samples_per_s)
 //! })?;
@@ -31,6 +32,7 @@ mod attention;
 mod backward;
 mod batcher;
 mod config;
+pub mod dataset;
 pub mod engine;
 mod error;
 pub mod log;
@@ -47,6 +49,7 @@ mod window;
 pub use adamw::{AdamW, AdamWConfig};
 pub use backward::{backward, Scratch};
 pub use config::TrainConfig;
+pub use dataset::{train_on_dataset, DatasetRun};
 pub use engine::Engine;
 pub use error::{Error, Result};
 pub use loss::{forward_process, huber_loss, noisy};

@@ -29,6 +29,8 @@ pub struct TrainOptions<'a> {
     pub stats: Option<&'a Path>,
     /// Set (e.g. by Ctrl-C) to save a checkpoint at the current step and return.
     pub stop: &'a AtomicBool,
+    /// A wall-clock budget: past this instant the run saves a checkpoint and returns, as on `stop`.
+    pub deadline: Option<Instant>,
     /// Where the steps run: `[DeviceSpec::Cpu]` (the hand-written tape), or burn devices, the batch
     /// split across them (cargo feature `burn`). A checkpoint written on one resumes on any other.
     pub devices: &'a [DeviceSpec],
@@ -104,7 +106,10 @@ pub fn train(
         entries,
         last: (None, None),
     };
-    run.until_done(opts.stop, progress)
+    run.until_done(
+        || opts.stop.load(Ordering::SeqCst) || opts.deadline.is_some_and(|d| Instant::now() >= d),
+        progress,
+    )
 }
 
 /// A run in progress: its data, state and reused buffers.
@@ -127,15 +132,19 @@ struct Run<'a> {
 }
 
 impl Run<'_> {
-    /// Steps until `config.steps` or until `stop` is set, logging, validating and saving on schedule.
-    fn until_done(&mut self, stop: &AtomicBool, progress: &mut dyn FnMut(&Progress)) -> Result<Summary> {
+    /// Steps until `config.steps` or until `stop()` says so, logging, validating and saving on schedule.
+    fn until_done(
+        &mut self,
+        stop: impl Fn() -> bool,
+        progress: &mut dyn FnMut(&Progress),
+    ) -> Result<Summary> {
         let c = self.config;
         // A fresh run saves step 0; a resumed one rewrites the root, log and plot from its checkpoint,
         // which a killed process may have left a step ahead or mixed from two checkpoints.
         self.save()?;
         let mut timer = (Instant::now(), 0usize);
         while self.engine.steps() < c.steps {
-            if stop.load(Ordering::SeqCst) {
+            if stop() {
                 self.save()?;
                 return Ok(self.summary(true));
             }

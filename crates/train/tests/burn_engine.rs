@@ -104,7 +104,7 @@ fn a_batch_split_across_two_devices_steps_as_one() {
 }
 
 fn options<'a>(stop: &'a AtomicBool, resume: bool, devices: &'a [DeviceSpec]) -> TrainOptions<'a> {
-    TrainOptions { resume, init: None, stats: None, stop, devices }
+    TrainOptions { resume, init: None, stats: None, stop, deadline: None, devices }
 }
 
 /// The burn device the overfitting test trains on: the default wgpu adapter in a `wgpu` build where

@@ -13,7 +13,14 @@ use train::run_dir::{self, OPTIMIZER_FILE};
 use train::{train, InMemoryWindows, Progress, TrainConfig, TrainOptions, WindowDims, WindowSource};
 
 fn options(stop: &AtomicBool) -> TrainOptions<'_> {
-    TrainOptions { resume: false, init: None, stats: None, stop, devices: &[model::DeviceSpec::Cpu] }
+    TrainOptions {
+        resume: false,
+        init: None,
+        stats: None,
+        stop,
+        deadline: None,
+        devices: &[model::DeviceSpec::Cpu],
+    }
 }
 
 fn run(
@@ -103,6 +110,22 @@ fn two_n_steps_equal_n_steps_resume_n_steps_bit_for_bit() {
         assert_eq!(kept, vec![8, 10]);
         assert!(straight.path().join(train::run_dir::PLOT_FILE).is_file());
     }
+}
+
+#[test]
+fn a_passed_deadline_saves_and_stops_like_the_stop_flag() {
+    let c = config(Variant::Dsg, 5);
+    let data = windows(&c.model, 4);
+    let dir = tempfile::tempdir().unwrap();
+    let stop = AtomicBool::new(false);
+    let past = Some(std::time::Instant::now());
+    let summary = run(&data, None, &c, dir.path(), TrainOptions { deadline: past, ..options(&stop) });
+    assert!(summary.stopped && summary.step == 0, "{summary:?}");
+    assert!(Checkpoint::load(dir.path(), None).is_ok(), "the step-0 checkpoint is saved");
+    let later = Some(std::time::Instant::now() + std::time::Duration::from_secs(3600));
+    let summary =
+        run(&data, None, &c, dir.path(), TrainOptions { resume: true, deadline: later, ..options(&stop) });
+    assert!(!summary.stopped && summary.step == 5, "{summary:?}");
 }
 
 #[test]

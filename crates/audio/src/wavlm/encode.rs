@@ -46,8 +46,10 @@ impl WavLm {
             Layer::Hidden(k) => {
                 let layers = self.config().num_hidden_layers;
                 if k > layers {
-                    return Err(Error::Input {
-                        what: format!("--layer {k}: this WavLM has hidden states 0..={layers}"),
+                    return Err(Error::InvalidSetting {
+                        name: "layer",
+                        value: k.to_string(),
+                        expected: format!("a hidden state of this WavLM, 0 to {layers}"),
                     });
                 }
                 Ok(self.forward(samples, true)?.hidden_states.swap_remove(k))

@@ -34,13 +34,24 @@ pub enum FeatureError {
     Shape(usize),
     #[error("feature {col} of frame {row} is {value}")]
     NotFinite { row: usize, col: usize, value: f64 },
+    /// Starts with the setting's name, as the CLI spells it (see [`FeatureError::setting`]).
     #[error(
-        "--repeat-frames needs an output rate that is a whole multiple of the input rate, \
+        "repeat-frames needs an output rate that is a whole multiple of the input rate, \
          not {output_fps} fps from {input_fps} fps"
     )]
     Repeat { input_fps: f64, output_fps: f64 },
     #[error(transparent)]
     Bvh(#[from] crate::BvhError),
+}
+
+impl FeatureError {
+    /// The setting at fault, where one is (its message starts with the name).
+    pub fn setting(&self) -> Option<&'static str> {
+        match self {
+            FeatureError::Repeat { .. } => Some("repeat-frames"),
+            _ => None,
+        }
+    }
 }
 
 fn check_fps(fps: f64) -> Result<f64, FeatureError> {

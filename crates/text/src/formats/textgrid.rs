@@ -201,10 +201,8 @@ pub fn words(grid: &TextGrid, tier: Option<&str>) -> Result<(Vec<Word>, Vec<Stri
         None => grid.tiers.iter().filter(|t| !t.is_point_tier && is_word_tier(&t.name)).collect(),
     };
     if chosen.is_empty() {
-        return Err(ParseError::new(
-            0,
-            format!("no \"words\" or \"word\" tier; {}; choose one with --tier", describe(grid)),
-        ));
+        let message = format!("no \"words\" or \"word\" tier; {}", describe(grid));
+        return Err(ParseError::unresolved(message, "tier"));
     }
     if let Some(t) = chosen.iter().find(|t| t.is_point_tier) {
         return Err(ParseError::new(

@@ -1,0 +1,84 @@
+//! The sizes of a demo run: its corpus, network, training and sampler.
+
+use crate::{Layout, Options};
+use generate::pipeline::Settings;
+use std::sync::atomic::AtomicBool;
+
+/// The demo's sampler: DDIM with η = 0.5. A network trained for minutes predicts a blurred x̂0 from
+/// heavy noise; the deterministic path (η = 0) keeps that blur and the motion freezes, while the noise
+/// η > 0 puts back at every step lets the later, low-noise steps restore the gestures (η = 1 is as
+/// lively but more jittery).
+pub const SAMPLER: diffusion::Sampler = diffusion::Sampler::Ddim { eta: 0.5 };
+/// Classifier-free guidance γ (OHGesture's x̂0 = γ·G(c) + (1 − γ)·G(c∅)): 2.5 strengthens the emotion
+/// (on seed 0: accuracy 0.65 at γ = 2, 0.83 at 2.5, 0.86 at 3, where the beat gap narrows).
+pub const GUIDANCE: f32 = 2.5;
+/// Optimiser steps: a fixed count, so that every machine that finishes them within `--minutes`
+/// trains the same network (training is deterministic whatever the thread count). About 5.7 minutes
+/// on a 2-core machine.
+pub const TRAIN_STEPS: u64 = 2000;
+
+/// Sizes of one demo run.
+pub(crate) struct Plan {
+    pub corpus: corpus::CorpusConfig,
+    pub train: train::TrainConfig,
+    pub minutes: Option<f64>,
+    pub sampler_steps: usize,
+}
+
+impl Plan {
+    pub fn new(options: &Options) -> Self {
+        let mut train = train::TrainConfig::default();
+        // A small network of the real architecture (attention over time, text added to audio), and a
+        // learning rate for minutes rather than the peers' weeks (3e-5).
+        let net = &mut train.model.network;
+        (net.latent, net.layers, net.heads, net.ff, net.local_heads) = (128, 2, 4, 256, 4);
+        (net.style_latent, net.audio_latent) = (32, 32);
+        // Seed dropout at one half (the peers: 0.1) teaches the network to take the posture from the
+        // emotion when the seed is masked, as the first window is (`masked_first_seed`).
+        (train.lr, train.batch, train.seed, train.cond_mask_prob) = (5e-4, 32, options.seed, 0.5);
+        (train.checkpoint_every, train.keep_last, train.valid_every, train.valid_windows) = (250, 2, 100, 64);
+        train.steps = TRAIN_STEPS;
+        // Independent voices: the emotion label is the only cue to the gesture style, so the model
+        // must learn to follow it (with matching voices it could read the emotion off the prosody).
+        let corpus =
+            corpus::CorpusConfig { seed: options.seed, independent_voices: true, ..Default::default() };
+        let mut plan =
+            Plan { corpus, train, minutes: Some(options.minutes), sampler_steps: Settings::default().steps };
+        if options.quick {
+            plan.shrink();
+        }
+        plan
+    }
+
+    /// The reduced run of seconds: a tiny corpus and network, a few steps.
+    fn shrink(&mut self) {
+        (self.corpus.takes_per_emotion, self.corpus.take_seconds) = (2, 6.0);
+        let net = &mut self.train.model.network;
+        (net.latent, net.layers, net.heads, net.ff, net.local_heads) = (32, 1, 2, 64, 2);
+        (net.style_latent, net.audio_latent) = (8, 8);
+        (self.train.steps, self.train.batch, self.train.checkpoint_every) = (8, 4, 4);
+        (self.train.valid_every, self.train.valid_windows) = (4, 4);
+        (self.minutes, self.sampler_steps) = (None, 4);
+    }
+
+    /// Trains a fresh run in `run/` on `dataset/`, its configuration written as `train.toml`.
+    pub fn train(&self, out: &Layout, bar: &indicatif::ProgressBar) -> anyhow::Result<train::Summary> {
+        let config = out.root.join("train.toml");
+        fileio::write_atomic(&config, self.train.to_toml().as_bytes())?;
+        let (data, output) = (out.dir("dataset"), out.dir("run"));
+        if output.exists() {
+            std::fs::remove_dir_all(&output).map_err(|e| anyhow::anyhow!("{}: {e}", output.display()))?;
+        }
+        let run = train::DatasetRun {
+            data: &data,
+            config: Some(&config),
+            output: &output,
+            resume: false,
+            init: None,
+            steps: None,
+            minutes: self.minutes,
+            devices: &[model::DeviceSpec::Cpu],
+        };
+        Ok(train::train_on_dataset(&run, &AtomicBool::new(false), bar)?)
+    }
+}

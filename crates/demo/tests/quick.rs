@@ -1,0 +1,40 @@
+//! The reduced demo through the library: the stages arrive in order, each draws what it says, and
+//! the figures it returns are the ones it wrote. (The binary's artefacts: `crates/cli/tests/demo.rs`.)
+
+/// Records what the demo tells its observer.
+#[derive(Default)]
+struct Record {
+    stages: Vec<(usize, String)>,
+    bars: Vec<String>,
+}
+
+impl demo::Observer for Record {
+    fn stage(&mut self, n: usize, name: &str) {
+        self.stages.push((n, name.to_string()));
+    }
+
+    fn bar(&mut self, unit: &str) -> indicatif::ProgressBar {
+        self.bars.push(format!("{} {unit}", self.stages.len()));
+        indicatif::ProgressBar::hidden()
+    }
+}
+
+#[test]
+fn the_quick_demo_reports_its_stages_and_writes_what_it_returns() {
+    let dir = tempfile::tempdir().unwrap();
+    let options = demo::Options { quick: true, ..demo::Options::new(dir.path().join("demo")) };
+    let mut record = Record::default();
+    let outcome = demo::run(&options, &mut record).unwrap();
+    let expected: Vec<_> = demo::STAGES.iter().enumerate().map(|(i, s)| (i + 1, s.to_string())).collect();
+    assert_eq!(record.stages, expected);
+    assert_eq!(record.bars, ["1 takes", "3 training"], "the corpus's and the training's bars");
+    assert!(outcome.trained.step > 0 && !outcome.trained.stopped, "{:?}", outcome.trained);
+    assert!((0.0..=1.0).contains(&outcome.figures.accuracy));
+    let written: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(outcome.layout.dir("report").join("report.json")).unwrap())
+            .unwrap();
+    assert_eq!(written["demo"], outcome.summary_json());
+    let pairs = &outcome.figures.report.pairs;
+    assert!(pairs.iter().any(|p| p.name == outcome.shown.0), "the viewer shows a held-out take");
+    assert!(outcome.layout.viewer_page().is_file());
+}
