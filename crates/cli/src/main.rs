@@ -40,6 +40,8 @@ enum Command {
     Generate(cmd::generate::GenerateArgs),
     /// Run the denoiser once on an .npz of inputs (x, t, seed, style, audio[, text]).
     Denoise(cmd::model::DenoiseArgs),
+    /// A BVH as binary glTF (.glb): skeleton, animation and a skinned mannequin, for Unity, Unreal, Blender.
+    Export(cmd::export::ExportArgs),
     /// Turn a PyTorch .pt (or safetensors) checkpoint into a checkpoint folder.
     Convert(cmd::model::ConvertArgs),
     /// Build a training dataset from a ZeroEGGS-layout folder: features, statistics, windows (incremental).
@@ -70,6 +72,7 @@ fn main() -> ExitCode {
         Command::Generate(a) => cmd::generate::run(a),
         Command::Denoise(a) => cmd::model::denoise(a),
         Command::Convert(a) => cmd::model::convert(a),
+        Command::Export(a) => cmd::export::run(a),
         Command::Eval(a) => cmd::eval::run(a),
         Command::Prepare(a) => cmd::prepare::run(a),
         Command::Corpus(a) => cmd::corpus::run(a),

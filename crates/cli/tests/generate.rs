@@ -58,6 +58,13 @@ fn any_length_gives_a_bvh_of_that_duration() {
         assert_eq!(summary["frames"], frames * 3);
         assert!(summary["real_time_factor"].as_f64().unwrap() > 0.0);
     }
+    // A .glb name writes binary glTF: the 75 joints as nodes and the mannequin.
+    let (audio, glb) = (write_features(dir.path(), 40, 1024), dir.path().join("out.glb"));
+    let run = generate(&ckpt, &stats, &audio, &glb, &["--steps", "3"]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let bytes = std::fs::read(&glb).unwrap();
+    let text = String::from_utf8_lossy(&bytes);
+    assert!(bytes.starts_with(b"glTF") && text.contains("\"Hips\"") && text.contains("\"mannequin\""));
 }
 
 #[test]

@@ -88,7 +88,7 @@ impl Outcome {
 }
 
 /// Runs the demo into `options.output`, telling `observer` where it is. It writes `corpus/`,
-/// `dataset/`, `train.toml`, `run/` (a checkpoint), `emotions/`, `generated/`, `reference/`,
+/// `dataset/`, `train.toml`, `run/` (a checkpoint), `emotions/`, `generated/` (BVH and glTF), `reference/`,
 /// `report/report.{json,html}` and `viewer.html`.
 pub fn run(options: &Options, observer: &mut dyn Observer) -> anyhow::Result<Outcome> {
     let started = Instant::now();

@@ -5,7 +5,7 @@ use anyhow::Context;
 use generate::pipeline::{Generator, OutputOptions, Settings};
 
 /// One held-out take's speech in each emotion: `emotions/<Emotion>_from_<stem>.bvh`, and in its own
-/// emotion as `generated/<stem>.bvh` beside `reference/<stem>.{bvh,wav}`.
+/// emotion as `generated/<stem>.{bvh,glb}` beside `reference/<stem>.{bvh,wav}`.
 pub(crate) fn every_emotion(
     generator: &Generator,
     vectors: &text::Vectors,
@@ -36,13 +36,15 @@ pub(crate) fn every_emotion(
             ..Settings::default()
         };
         let generated = generator.generate(&speech, Some(&words), &settings, |_| {})?;
-        let text = generator.to_bvh(&generated.normalised, &OutputOptions::default())?.to_string();
+        let bvh = generator.to_bvh(&generated.normalised, &OutputOptions::default())?;
+        let text = bvh.to_string();
         fileio::write_atomic(
             &out.dir("emotions").join(format!("{emotion}_from_{stem}.bvh")),
             text.as_bytes(),
         )?;
         if emotion == own {
             fileio::write_atomic(&out.take("generated", stem, "bvh"), text.as_bytes())?;
+            rig::write_glb(&bvh, &rig::GlbOptions::default(), &out.take("generated", stem, "glb"))?;
         }
     }
     for (from, to) in [

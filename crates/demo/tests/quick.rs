@@ -37,4 +37,6 @@ fn the_quick_demo_reports_its_stages_and_writes_what_it_returns() {
     let pairs = &outcome.figures.report.pairs;
     assert!(pairs.iter().any(|p| p.name == outcome.shown.0), "the viewer shows a held-out take");
     assert!(outcome.layout.viewer_page().is_file());
+    let glb = std::fs::read(outcome.layout.take("generated", &outcome.shown.0, "glb")).unwrap();
+    assert_eq!(&glb[..4], b"glTF", "a character file beside the generated BVH");
 }

@@ -87,7 +87,8 @@ pub struct GenerateArgs {
     /// Skip the Savitzky-Golay smoothing.
     #[arg(long)]
     no_smooth: bool,
-    /// Where to write the BVH (atomically).
+    /// Where to write the BVH (atomically); a `.glb` name writes binary glTF instead, with a mannequin
+    /// skinned to the skeleton (as `ohgesture export`).
     #[arg(short, long)]
     output: PathBuf,
     /// Print a summary (frames, seconds, steps, real-time factor) as JSON on stdout.
@@ -117,7 +118,11 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let output = OutputOptions { fps: args.fps, repeat_frames: args.repeat_frames, smooth: !args.no_smooth };
     let bvh = generator.to_bvh(&generated.normalised, &output)?;
-    bvh.write(&args.output).with_context(|| format!("writing {}", args.output.display()))?;
+    if super::export::is_glb(&args.output) {
+        super::export::write(&bvh, &rig::GlbOptions::default(), &args.output)?;
+    } else {
+        bvh.write(&args.output).with_context(|| format!("writing {}", args.output.display()))?;
+    }
     let seconds = generated.frames as f64 / generator.config().fps;
     if args.json {
         let summary = serde_json::json!({

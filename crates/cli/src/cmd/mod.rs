@@ -5,6 +5,7 @@ pub mod checkpoint;
 pub mod corpus;
 pub mod demo;
 pub mod eval;
+pub mod export;
 pub mod features;
 pub mod generate;
 pub mod model;

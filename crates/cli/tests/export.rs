@@ -1,0 +1,67 @@
+//! `ohgesture export` and `generate -o *.glb`: binary glTF files, and named errors.
+
+use std::process::Command;
+
+fn ohgesture(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_ohgesture")).args(args).output().unwrap()
+}
+
+const POSE: &str = "HIERARCHY
+ROOT Hips
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT Head
+  {
+    OFFSET 0 50 0
+    CHANNELS 3 Zrotation Xrotation Yrotation
+    End Site
+    {
+      OFFSET 0 20 0
+    }
+  }
+}
+MOTION
+Frames: 2
+Frame Time: 0.0333333
+0 90 0 0 0 0 0 0 0
+1 90 0 10 0 0 20 0 0
+";
+
+#[test]
+fn a_bvh_exports_to_glb_with_and_without_a_mesh() {
+    let dir = tempfile::tempdir().unwrap();
+    let bvh = dir.path().join("pose.bvh");
+    std::fs::write(&bvh, POSE).unwrap();
+    for mesh in ["mannequin", "none"] {
+        let glb = dir.path().join(format!("{mesh}.glb"));
+        let out = ohgesture(&[
+            "export",
+            bvh.to_str().unwrap(),
+            "-o",
+            glb.to_str().unwrap(),
+            "--mesh",
+            mesh,
+            "--json",
+        ]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!((summary["joints"].as_u64(), summary["frames"].as_u64()), (Some(2), Some(2)));
+        let bytes = std::fs::read(&glb).unwrap();
+        assert_eq!(&bytes[..4], b"glTF");
+        let has_mesh = String::from_utf8_lossy(&bytes).contains("\"mannequin\"");
+        assert_eq!(has_mesh, mesh == "mannequin");
+    }
+}
+
+#[test]
+fn a_bad_bvh_is_a_named_error_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let bvh = dir.path().join("broken.bvh");
+    std::fs::write(&bvh, "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0\n").unwrap();
+    let glb = dir.path().join("out.glb");
+    let out = ohgesture(&["export", bvh.to_str().unwrap(), "-o", glb.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("broken.bvh"), "{err}");
+    assert!(!glb.exists());
+}

@@ -1,0 +1,32 @@
+//! Characters for the motion: binary glTF 2.0 export of a BVH (skeleton nodes, one animation, and a
+//! procedural mannequin skinned to the skeleton), which Blender, Unity (glTFast), Unreal, three.js and
+//! every glTF viewer import.
+//!
+//! ```no_run
+//! let bvh = motion::Bvh::read("take.bvh", motion::ReadOptions::default())?;
+//! rig::write_glb(&bvh, &rig::GlbOptions::default(), "take.glb".as_ref())?;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+mod glb;
+mod mannequin;
+
+pub use glb::{to_glb, write_glb, GlbOptions, MeshKind};
+pub use mannequin::SkinnedMesh;
+
+/// Why a file could not be exported.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error("the motion has no frames or no joints")]
+    Empty,
+    #[error("{0} joints: glTF skins index joints with 16 bits (at most 65535)")]
+    TooManyJoints(usize),
+    #[error("unit {0} m per BVH unit: expected a positive number")]
+    Unit(f64),
+    #[error("{0} bytes: a binary glTF holds at most 4 GiB")]
+    TooLarge(usize),
+    #[error("writing the glTF JSON: {0}")]
+    Json(String),
+    #[error(transparent)]
+    File(#[from] fileio::Error),
+}
