@@ -42,6 +42,8 @@ enum Command {
     Denoise(cmd::model::DenoiseArgs),
     /// A BVH as binary glTF (.glb): skeleton, animation and a skinned mannequin, for Unity, Unreal, Blender.
     Export(cmd::export::ExportArgs),
+    /// Motion of one humanoid skeleton onto another (Mixamo, Unreal, CMU, SMPL-X, VRM, or a map).
+    Retarget(cmd::retarget::RetargetArgs),
     /// Turn a PyTorch .pt (or safetensors) checkpoint into a checkpoint folder.
     Convert(cmd::model::ConvertArgs),
     /// Build a training dataset from a ZeroEGGS-layout folder: features, statistics, windows (incremental).
@@ -73,6 +75,7 @@ fn main() -> ExitCode {
         Command::Denoise(a) => cmd::model::denoise(a),
         Command::Convert(a) => cmd::model::convert(a),
         Command::Export(a) => cmd::export::run(a),
+        Command::Retarget(a) => cmd::retarget::run(a),
         Command::Eval(a) => cmd::eval::run(a),
         Command::Prepare(a) => cmd::prepare::run(a),
         Command::Corpus(a) => cmd::corpus::run(a),

@@ -65,3 +65,61 @@ fn a_bad_bvh_is_a_named_error_and_writes_nothing() {
     assert!(!out.status.success() && err.contains("broken.bvh"), "{err}");
     assert!(!glb.exists());
 }
+
+#[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
+fn zeggs_motion_retargets_onto_mixamo_as_bvh_and_glb() {
+    let (Some(zeggs), Some(mixamo)) = (
+        fileio::fixture("zeggs/067_Speech_2_x_1_0_30fps_unifiedgesture.bvh"),
+        fileio::fixture("bvh/bvhpy_mixamo_freebvh.bvh"),
+    ) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    for ext in ["bvh", "glb"] {
+        let out = dir.path().join(format!("on_mixamo.{ext}"));
+        let args = [
+            "retarget",
+            zeggs.to_str().unwrap(),
+            "--to",
+            mixamo.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--json",
+        ];
+        let run = ohgesture(&args);
+        assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+        let summary: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+        assert_eq!(
+            (summary["source_rig"].as_str(), summary["target_rig"].as_str()),
+            (Some("zeggs"), Some("mixamo"))
+        );
+        assert_eq!(summary["bones"].as_array().unwrap().len(), 52);
+        assert!(
+            String::from_utf8_lossy(&run.stderr).contains("mixamorig:LeftEye"),
+            "unmatched joints are listed"
+        );
+        if ext == "bvh" {
+            let bvh = motion::Bvh::read(&out, Default::default()).unwrap();
+            assert_eq!((bvh.frames(), bvh.skeleton.joints[0].name.as_str()), (2065, "mixamorig:Hips"));
+        } else {
+            assert!(std::fs::read(&out).unwrap().starts_with(b"glTF"));
+        }
+    }
+    let map = dir.path().join("bad.toml");
+    std::fs::write(&map, "hips = \"Pelvis\"\n").unwrap();
+    let out = dir.path().join("never.bvh");
+    let run = ohgesture(&[
+        "retarget",
+        zeggs.to_str().unwrap(),
+        "--to",
+        mixamo.to_str().unwrap(),
+        "--map",
+        map.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success() && err.contains("bad.toml") && err.contains("\"Pelvis\""), "{err}");
+    assert!(!out.exists());
+}

@@ -142,7 +142,8 @@ impl Builder {
         unit_m: f64,
         nodes: &[json::Index<json::Node>],
     ) -> json::Index<json::Node> {
-        let rest = rest_positions_m(bvh, unit_m);
+        let rest: Vec<DVec3> =
+            crate::retarget::rest_positions(&bvh.skeleton).into_iter().map(|p| p * unit_m).collect();
         let mesh = SkinnedMesh::mannequin(&bones(bvh, &rest, unit_m));
         let inverse_binds: Vec<f32> =
             rest.iter().flat_map(|p| Mat4::from_translation(-p.as_vec3()).to_cols_array()).collect();
@@ -351,16 +352,6 @@ fn add_channel(
         extensions: None,
         extras: Default::default(),
     });
-}
-
-/// World positions of the joints in the rest pose (every rotation the identity), metres.
-pub(crate) fn rest_positions_m(bvh: &Bvh, unit_m: f64) -> Vec<DVec3> {
-    let mut rest: Vec<DVec3> = Vec::with_capacity(bvh.skeleton.joints.len());
-    for joint in &bvh.skeleton.joints {
-        let parent = joint.parent.filter(|&p| p < rest.len()).map_or(DVec3::ZERO, |p| rest[p]);
-        rest.push(parent + joint.offset * unit_m);
-    }
-    rest
 }
 
 /// Every bone of the rest pose: parent to child, and joint to End Site.

@@ -1,6 +1,7 @@
 //! Characters for the motion: binary glTF 2.0 export of a BVH (skeleton nodes, one animation, and a
 //! procedural mannequin skinned to the skeleton), which Blender, Unity (glTFast), Unreal, three.js and
-//! every glTF viewer import.
+//! every glTF viewer import; and retargeting onto other humanoid rigs ([`retarget`], with the
+//! humanoid bones of [`humanoid`]).
 //!
 //! ```no_run
 //! let bvh = motion::Bvh::read("take.bvh", motion::ReadOptions::default())?;
@@ -9,10 +10,14 @@
 //! ```
 
 mod glb;
+pub mod humanoid;
 mod mannequin;
+mod retarget;
 
 pub use glb::{to_glb, write_glb, GlbOptions, MeshKind};
+pub use humanoid::RigMap;
 pub use mannequin::SkinnedMesh;
+pub use retarget::{retarget, Report};
 
 /// Why a file could not be exported.
 #[derive(Debug, thiserror::Error)]
@@ -27,6 +32,9 @@ pub enum Error {
     TooLarge(usize),
     #[error("writing the glTF JSON: {0}")]
     Json(String),
+    /// A humanoid map that does not fit its skeleton.
+    #[error("{0}")]
+    Map(String),
     #[error(transparent)]
     File(#[from] fileio::Error),
 }

@@ -41,7 +41,7 @@ enum Mesh {
 
 /// Length units of a BVH.
 #[derive(Clone, Copy, ValueEnum)]
-enum Units {
+pub enum Units {
     Cm,
     M,
     Mm,
@@ -49,7 +49,7 @@ enum Units {
 }
 
 impl Units {
-    fn metres(self) -> f64 {
+    pub fn metres(self) -> f64 {
         match self {
             Units::Cm => 0.01,
             Units::M => 1.0,

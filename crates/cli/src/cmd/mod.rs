@@ -10,6 +10,7 @@ pub mod features;
 pub mod generate;
 pub mod model;
 pub mod prepare;
+pub mod retarget;
 pub mod serve;
 pub mod text;
 pub mod train;
