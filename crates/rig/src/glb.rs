@@ -354,20 +354,64 @@ fn add_channel(
     });
 }
 
-/// Every bone of the rest pose: parent to child, and joint to End Site.
+/// Every bone of the rest pose: parent to child, and joint to End Site. Where the skeleton's names
+/// are a known humanoid rig's, the torso, the neck and the head are body-thick.
 fn bones(bvh: &Bvh, rest: &[DVec3], unit_m: f64) -> Vec<Bone> {
+    let torso = torso_radii(&bvh.skeleton);
+    let radius = |from: usize, to: Option<usize>| {
+        torso
+            .iter()
+            .find(|(joint, child, _)| *joint == from && child.is_none_or(|c| Some(c) == to))
+            .map(|t| t.2)
+    };
     let joints = bvh.skeleton.joints.iter().enumerate();
     let to_children = joints.filter_map(|(j, joint)| {
         let p = joint.parent.filter(|&p| p < j)?;
-        Some(Bone { joint: p, to: Some(j), start: rest[p], end: rest[j] })
+        Some(Bone { joint: p, to: Some(j), start: rest[p], end: rest[j], radius_m: radius(p, Some(j)) })
     });
     let to_sites = bvh.skeleton.end_sites().into_iter().map(|(p, offset)| Bone {
         joint: p,
         to: None,
         start: rest[p],
         end: rest[p] + offset * unit_m,
+        radius_m: radius(p, None),
     });
     to_children.chain(to_sites).collect()
+}
+
+/// (joint, the child its bone reaches or `None` for every bone of the joint, radius in metres) of
+/// the torso's, the neck's and the head's bones, found by their humanoid names (none for a skeleton
+/// of unknown names). The spine's bones are those toward the next spine joint, not the hips' toward
+/// the legs nor the chest's toward the shoulders.
+fn torso_radii(skeleton: &motion::Skeleton) -> Vec<(usize, Option<usize>, f64)> {
+    let Ok(map) = crate::RigMap::detect(skeleton) else { return Vec::new() };
+    let joint = |name: &str| crate::humanoid::bone_index(name).and_then(|b| map.joints[b]);
+    let spine = ["hips", "spine", "chest", "upperChest", "neck"];
+    let mut radii = Vec::new();
+    for (k, bone) in spine[..4].iter().enumerate() {
+        let (Some(j), Some(next)) = (joint(bone), spine[k + 1..].iter().find_map(|n| joint(n))) else {
+            continue;
+        };
+        if let Some(child) = child_toward(skeleton, j, next) {
+            radii.push((j, Some(child), 0.09));
+        }
+    }
+    radii.extend(joint("neck").map(|j| (j, None, 0.04)));
+    radii.extend(joint("head").map(|j| (j, None, 0.085)));
+    radii
+}
+
+/// The child of `joint` on the way down to `descendant`.
+fn child_toward(skeleton: &motion::Skeleton, joint: usize, descendant: usize) -> Option<usize> {
+    let mut at = descendant;
+    for _ in 0..skeleton.joints.len() {
+        let parent = skeleton.joints[at].parent?;
+        if parent == joint {
+            return Some(at);
+        }
+        at = parent;
+    }
+    None
 }
 
 fn quat_xyzw(q: DQuat) -> [f32; 4] {

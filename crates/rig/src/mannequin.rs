@@ -20,8 +20,8 @@ pub struct SkinnedMesh {
 /// Sides of every tube.
 const SIDES: usize = 8;
 
-/// The tubes' radius for a bone of `length_m`: thick limbs, thin fingers.
-fn radius_m(length_m: f64) -> f64 {
+/// The tubes' radius for a limb of `length_m`: thick arms and legs, thin fingers.
+fn limb_radius_m(length_m: f64) -> f64 {
     (0.15 * length_m).clamp(0.004, 0.05)
 }
 
@@ -32,6 +32,8 @@ pub(crate) struct Bone {
     pub to: Option<usize>,
     pub start: DVec3,
     pub end: DVec3,
+    /// The tube's radius where the body is not a limb (the torso, the neck, the head); else by length.
+    pub radius_m: Option<f64>,
 }
 
 impl SkinnedMesh {
@@ -50,7 +52,7 @@ impl SkinnedMesh {
     fn tube(&mut self, bone: &Bone) {
         let axis = (bone.end - bone.start).normalize();
         let (u, v) = axis.any_orthonormal_pair();
-        let r = radius_m((bone.end - bone.start).length());
+        let r = bone.radius_m.unwrap_or_else(|| limb_radius_m((bone.end - bone.start).length()));
         let own = [bone.joint as u16, 0, 0, 0];
         let rigid = [1.0, 0.0, 0.0, 0.0];
         let (end_joints, end_weights) = match bone.to {
@@ -103,7 +105,13 @@ mod tests {
 
     #[test]
     fn a_tube_is_closed_outward_facing_and_weighted() {
-        let bone = Bone { joint: 2, to: Some(3), start: DVec3::ZERO, end: DVec3::new(0.0, 0.3, 0.0) };
+        let bone = Bone {
+            joint: 2,
+            to: Some(3),
+            start: DVec3::ZERO,
+            end: DVec3::new(0.0, 0.3, 0.0),
+            radius_m: None,
+        };
         let mesh = SkinnedMesh::mannequin(&[bone]);
         assert_eq!(mesh.positions.len(), 4 * SIDES + 2);
         assert_eq!(mesh.indices.len(), 3 * (2 * SIDES + 2 * SIDES));

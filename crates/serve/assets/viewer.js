@@ -1,11 +1,13 @@
-// The ohgesture viewer: one or two BVH motions (generated, and a reference beside it), the speech in
-// sync, play/pause, scrub, speed and an orbiting camera. `window.ohg` exposes the playback state (and
-// <body data-*> mirrors it) so tests can read the joint count and watch the time advance.
+// The ohgesture viewer: one or two BVH motions (generated, and a reference beside it), each as a
+// mannequin skinned to its skeleton (the glTF that `ohgesture export` writes) and as a stick figure,
+// the speech in sync, play/pause, scrub, speed and an orbiting camera. `window.ohg` exposes the
+// playback state (and <body data-*> mirrors it) so tests can read the joint count and watch the time.
 import * as THREE from 'three';
 import { BVHLoader } from 'three/addons/BVHLoader.js';
 import { OrbitControls } from 'three/addons/OrbitControls.js';
+import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 
-const state = { ready: false, joints: 0, frames: 0, frame: 0, time: 0, duration: 0, playing: false, speed: 1, emotion: null, rendered: 0 };
+const state = { ready: false, joints: 0, frames: 0, frame: 0, time: 0, duration: 0, playing: false, speed: 1, emotion: null, rendered: 0, mannequins: 0 };
 window.ohg = state;
 
 const $ = (id) => document.getElementById(id);
@@ -39,12 +41,44 @@ class Figure {
     this.mixer.clipAction(clip).play();
     this.spheres = new THREE.InstancedMesh(new THREE.SphereGeometry(1, 12, 8),
       new THREE.MeshLambertMaterial({ color }), this.joints.length);
+    this.color = color;
+    this.mannequin = null;
     scene.add(this.group, this.lines, this.spheres);
+  }
+
+  /// Adds the mannequin of `glb` (binary glTF in metres; the BVH is in `unitM` metres per unit),
+  /// animated by its own clip, in the figure's colour. A file that does not load leaves the stick figure.
+  async dress(glb, unitM) {
+    if (!glb || glb.byteLength === 0) return;
+    try {
+      const gltf = await new GLTFLoader().parseAsync(glb, '');
+      const model = gltf.scene;
+      model.scale.setScalar(1 / unitM);
+      model.traverse((o) => {
+        if (o.isSkinnedMesh) {
+          o.material = new THREE.MeshLambertMaterial({ color: this.color });
+          o.frustumCulled = false;
+        }
+      });
+      this.mannequin = { model, mixer: new THREE.AnimationMixer(model) };
+      this.mannequin.mixer.clipAction(gltf.animations[0]).play();
+      this.group.add(model);
+    } catch (e) {
+      console.warn(`no mannequin: ${e.message}`);
+    }
+  }
+
+  /// Shows the mannequin, the stick figure, or both (without a mannequin the stick figure always).
+  display(skeleton) {
+    const sticks = skeleton || !this.mannequin;
+    this.lines.visible = sticks;
+    this.spheres.visible = sticks;
   }
 
   /// Poses the figure at `t` seconds and returns its bounding box.
   pose(t, radius) {
     this.mixer.setTime(Math.min(t, this.duration));
+    if (this.mannequin) this.mannequin.mixer.setTime(Math.min(t, this.duration));
     this.group.updateMatrixWorld(true);
     const m = new THREE.Matrix4(), p = new THREE.Vector3(), box = new THREE.Box3();
     this.joints.forEach((bone, i) => {
@@ -61,10 +95,14 @@ class Figure {
   }
 }
 
-// Shows `texts` (generated first, then the reference) side by side and frames the camera on them.
-function show(texts) {
+// Shows `texts` (generated first, then the reference) side by side, dressed in `glbs` where given,
+// and frames the camera on them.
+async function show(texts, glbs = [], unitM = 0.01) {
   figures.forEach((f) => f.dispose());
   figures = texts.map((text, i) => new Figure(text, i === 0 ? 0x6fc3ff : 0xff9a6f));
+  await Promise.all(figures.map((f, i) => f.dress(glbs[i], unitM)));
+  figures.forEach((f) => f.display($('skeleton').checked));
+  state.mannequins = figures.filter((f) => f.mannequin).length;
   const box = figures[0].pose(0, 0);
   const centre = box.getCenter(new THREE.Vector3());
   const height = Math.max(box.getSize(new THREE.Vector3()).y, 1);
@@ -76,8 +114,9 @@ function show(texts) {
   grid = new THREE.GridHelper(height * 4, 20, 0x555a66, 0x33363d);
   grid.position.y = box.min.y;
   scene.add(grid);
-  camera.position.set(0, centre.y + height * 0.2, height * (1.9 + 0.6 * (figures.length - 1)));
-  controls.target.set(0, centre.y, 0);
+  // Aimed a little below the middle, so that the feet clear the control bar.
+  camera.position.set(0, centre.y + height * 0.1, height * (2.3 + 0.6 * (figures.length - 1)));
+  controls.target.set(0, centre.y - height * 0.1, 0);
   controls.update();
   state.joints = figures[0].joints.length;
   state.frames = figures[0].frames;
@@ -111,6 +150,7 @@ function seek(t) {
 $('play').onclick = () => (state.playing ? pause() : play());
 $('scrub').oninput = (e) => seek(Number(e.target.value));
 $('speed').onchange = (e) => { state.speed = Number(e.target.value); audio.playbackRate = state.speed; };
+$('skeleton').onchange = (e) => figures.forEach((f) => f.display(e.target.checked));
 
 let last = performance.now();
 function tick(now) {
@@ -135,6 +175,7 @@ function tick(now) {
   state.rendered += 1;
   Object.assign(document.body.dataset, {
     joints: state.joints, frame: state.frame, time: state.time.toFixed(3), playing: state.playing, rendered: state.rendered,
+    mannequins: state.mannequins,
   });
   requestAnimationFrame(tick);
 }
@@ -155,7 +196,7 @@ function setupUpload(emotions) {
       $('status').textContent = `error ${answer.status}: ${body.error}`;
       return;
     }
-    show([await answer.text()]);
+    await show([await answer.text()]);
     audio.src = URL.createObjectURL(form.audio.files[0]);
     setEmotion(data.get('emotion'));
     $('status').textContent = `${state.frames} frames`;
@@ -177,7 +218,9 @@ async function start() {
   if (config.audio) audio.src = config.audio;
   const urls = [config.motion, config.compare].filter(Boolean);
   if (urls.length) {
-    show(await Promise.all(urls.map(async (u) => (await fetch(u)).text())));
+    const texts = await Promise.all(urls.map(async (u) => (await fetch(u)).text()));
+    const glbs = await Promise.all((config.characters || []).map(async (u) => (await fetch(u)).arrayBuffer()));
+    await show(texts, glbs, config.unit_m || 0.01);
     play();
   }
   requestAnimationFrame(tick);

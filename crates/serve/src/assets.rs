@@ -6,7 +6,7 @@ use axum::routing::get;
 use axum::Router;
 
 /// (URL path, content type, body) of every static file.
-const FILES: [(&str, &str, &str); 7] = [
+const FILES: [(&str, &str, &str); 10] = [
     ("/", "text/html; charset=utf-8", include_str!("../assets/index.html")),
     ("/viewer.js", "text/javascript; charset=utf-8", include_str!("../assets/viewer.js")),
     (
@@ -28,6 +28,21 @@ const FILES: [(&str, &str, &str); 7] = [
         "/vendor/three/OrbitControls.js",
         "text/javascript; charset=utf-8",
         include_str!("../assets/vendor/three/OrbitControls.js"),
+    ),
+    (
+        "/vendor/three/loaders/GLTFLoader.js",
+        "text/javascript; charset=utf-8",
+        include_str!("../assets/vendor/three/loaders/GLTFLoader.js"),
+    ),
+    (
+        "/vendor/three/utils/BufferGeometryUtils.js",
+        "text/javascript; charset=utf-8",
+        include_str!("../assets/vendor/three/utils/BufferGeometryUtils.js"),
+    ),
+    (
+        "/vendor/three/utils/SkeletonUtils.js",
+        "text/javascript; charset=utf-8",
+        include_str!("../assets/vendor/three/utils/SkeletonUtils.js"),
     ),
     ("/vendor/three/LICENSE", "text/plain; charset=utf-8", include_str!("../assets/vendor/three/LICENSE")),
 ];

@@ -25,16 +25,29 @@ impl ViewFiles {
         // A module loaded from a data: URL has no base to resolve `./three.core.js` against: name it.
         let module =
             assets::source("/vendor/three/three.module.js").replace("'./three.core.js'", "'three/core'");
+        let loader = assets::source("/vendor/three/loaders/GLTFLoader.js")
+            .replace("'../utils/BufferGeometryUtils.js'", "'three/addons/utils/BufferGeometryUtils.js'")
+            .replace("'../utils/SkeletonUtils.js'", "'three/addons/utils/SkeletonUtils.js'");
+        let addon = |path: &str| js(assets::source(&format!("/vendor/three/{path}")));
         let imports = json!({ "imports": {
             "three": js(&module),
             "three/core": js(assets::source("/vendor/three/three.core.js")),
-            "three/addons/BVHLoader.js": js(assets::source("/vendor/three/BVHLoader.js")),
-            "three/addons/OrbitControls.js": js(assets::source("/vendor/three/OrbitControls.js")),
+            "three/addons/BVHLoader.js": addon("BVHLoader.js"),
+            "three/addons/OrbitControls.js": addon("OrbitControls.js"),
+            "three/addons/loaders/GLTFLoader.js": js(&loader),
+            "three/addons/utils/BufferGeometryUtils.js": addon("utils/BufferGeometryUtils.js"),
+            "three/addons/utils/SkeletonUtils.js": addon("utils/SkeletonUtils.js"),
         }});
         let text = |t: &str| data_url("text/plain;charset=utf-8", t.as_bytes());
+        let characters: Vec<String> = self.characters()[..1 + usize::from(self.compare.is_some())]
+            .iter()
+            .map(|glb| data_url("model/gltf-binary", glb))
+            .collect();
         let config = json!({
             "motion": text(&self.motion),
             "compare": self.compare.as_deref().map(text),
+            "characters": characters,
+            "unit_m": rig::GlbOptions::default().unit_m,
             "audio": self.audio.as_ref().map(|(bytes, content_type)| data_url(content_type, bytes)),
             "emotion": self.emotion,
             "upload": false,

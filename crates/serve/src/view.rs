@@ -58,15 +58,21 @@ impl ViewFiles {
         let config = json!({
             "motion": "/files/motion.bvh",
             "compare": self.compare.as_ref().map(|_| "/files/compare.bvh"),
+            "characters": self.compare.as_ref().map_or(vec!["/files/motion.glb"], |_| vec!["/files/motion.glb", "/files/compare.glb"]),
+            "unit_m": rig::GlbOptions::default().unit_m,
             "audio": self.audio.as_ref().map(|_| "/files/speech"),
             "emotion": self.emotion,
             "upload": false,
         });
+        let [motion_glb, compare_glb] = self.characters();
         let mut router = assets::router()
             .route("/config.json", get(move || async move { Json(config) }))
-            .route("/files/motion.bvh", get(bvh_file(self.motion)));
+            .route("/files/motion.bvh", get(text_file(self.motion)))
+            .route("/files/motion.glb", get(glb_file(motion_glb)));
         if let Some(compare) = self.compare {
-            router = router.route("/files/compare.bvh", get(bvh_file(compare)));
+            router = router
+                .route("/files/compare.bvh", get(text_file(compare)))
+                .route("/files/compare.glb", get(glb_file(compare_glb)));
         }
         if let Some((bytes, content_type)) = self.audio {
             router =
@@ -76,10 +82,34 @@ impl ViewFiles {
     }
 }
 
-fn bvh_file(
+impl ViewFiles {
+    /// The motion and the compared motion as binary glTF with the mannequin (`rig`), for the
+    /// skinned figures; empty for a motion that does not export (the page then draws its skeleton).
+    pub fn characters(&self) -> [Vec<u8>; 2] {
+        let glb = |text: Option<&String>| -> Vec<u8> {
+            let Some(text) = text else { return Vec::new() };
+            let exported = Bvh::parse(text, "motion.bvh", ReadOptions::default())
+                .map_err(|e| e.to_string())
+                .and_then(|bvh| rig::to_glb(&bvh, &rig::GlbOptions::default()).map_err(|e| e.to_string()));
+            exported.unwrap_or_else(|e| {
+                tracing::warn!("no character for the viewer: {e}");
+                Vec::new()
+            })
+        };
+        [glb(Some(&self.motion)), glb(self.compare.as_ref())]
+    }
+}
+
+fn text_file(
     text: String,
 ) -> impl Fn() -> std::future::Ready<axum::response::Response> + Clone + Send + 'static {
     move || std::future::ready(assets::file("text/plain; charset=utf-8", text.clone().into_bytes()))
+}
+
+fn glb_file(
+    bytes: Vec<u8>,
+) -> impl Fn() -> std::future::Ready<axum::response::Response> + Clone + Send + 'static {
+    move || std::future::ready(assets::file("model/gltf-binary", bytes.clone()))
 }
 
 /// The content type of a speech file, by its extension.

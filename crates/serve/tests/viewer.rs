@@ -33,8 +33,8 @@ fn chromium(url: &str, budget_ms: u32, extra: &[String]) -> std::process::Output
 }
 
 /// The page's `<body data-*>` state after `budget_ms`: (joints, frame, time in seconds, frames
-/// rendered).
-fn page_state(url: &str, budget_ms: u32) -> (usize, usize, f64, usize) {
+/// rendered, mannequins dressed).
+fn page_state(url: &str, budget_ms: u32) -> (usize, usize, f64, usize, usize) {
     let run = chromium(url, budget_ms, &["--dump-dom".to_string()]);
     let dom = String::from_utf8_lossy(&run.stdout);
     let attr = |name: &str| -> String {
@@ -45,7 +45,8 @@ fn page_state(url: &str, budget_ms: u32) -> (usize, usize, f64, usize) {
         dom[start..].split('"').next().unwrap().to_string()
     };
     let number = |name: &str| attr(name).parse::<f64>().unwrap();
-    (number("joints") as usize, number("frame") as usize, number("time"), number("rendered") as usize)
+    let count = |name: &str| number(name) as usize;
+    (count("joints"), count("frame"), number("time"), count("rendered"), count("mannequins"))
 }
 
 /// Luminance variance and the counts of the generated (blue) and reference (orange) figures' pixels.
@@ -81,21 +82,22 @@ fn two_motions(dir: &Path, seconds: f64, emotion: &str) -> Option<ViewFiles> {
     })
 }
 
-/// The page at `url` shows the 75-joint skeleton and its clock moves on.
+/// The page at `url` shows the 75-joint skeleton dressed as two mannequins, and its clock moves on.
 fn assert_plays(url: &str) {
     // Virtual time pauses while the page loads, and software WebGL on a busy machine sometimes draws
     // only the first frame within a budget: a longer budget then shows the later frames.
-    let mut state = (0, 0, 0.0, 0);
+    let mut state = (0, 0, 0.0, 0, 0);
     for budget_ms in [3000, 6000, 12000] {
         state = page_state(url, budget_ms);
-        let (_, frame, time, rendered) = state;
+        let (_, frame, time, rendered, _) = state;
         if rendered >= 2 && time > 0.0 && frame > 0 {
             break;
         }
         println!("after {budget_ms} ms of virtual time: frame {frame} at {time} s, {rendered} rendered");
     }
-    let (joints, frame, time, rendered) = state;
+    let (joints, frame, time, rendered, mannequins) = state;
     assert_eq!(joints, motion::zeggs::JOINT_COUNT, "the ZeroEGGS skeleton has 75 joints");
+    assert_eq!(mannequins, 2, "both motions are shown on the skinned mannequin");
     assert!(
         rendered >= 2 && time > 0.0 && frame > 0,
         "time advances: frame {frame} at {time} s, {rendered} rendered"
@@ -121,7 +123,8 @@ fn the_viewer_draws_both_skeletons_and_plays() {
         shot.display()
     );
     assert!(variance > 20.0, "the canvas is blank (variance {variance})");
-    assert!(blue > 200 && orange > 200, "both figures are drawn: {blue} blue, {orange} orange pixels");
+    // Stick figures alone cover a few hundred pixels each; the mannequins about ten thousand.
+    assert!(blue > 3000 && orange > 3000, "both mannequins are drawn: {blue} blue, {orange} orange pixels");
 }
 
 #[test]
