@@ -123,3 +123,47 @@ fn zeggs_motion_retargets_onto_mixamo_as_bvh_and_glb() {
     assert!(!run.status.success() && err.contains("bad.toml") && err.contains("\"Pelvis\""), "{err}");
     assert!(!out.exists());
 }
+
+#[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
+fn zeggs_motion_animates_a_character_file() {
+    let (Some(zeggs), Some(mixamo)) = (
+        fileio::fixture("zeggs/067_Speech_2_x_1_0_30fps_unifiedgesture.bvh"),
+        fileio::fixture("bvh/bvhpy_mixamo_freebvh.bvh"),
+    ) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let path = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    // A rigged character: the Mixamo skeleton with its mannequin.
+    let made = ohgesture(&["export", mixamo.to_str().unwrap(), "-o", &path("character.glb")]);
+    assert!(made.status.success(), "{}", String::from_utf8_lossy(&made.stderr));
+    let args = [
+        "retarget",
+        zeggs.to_str().unwrap(),
+        "--to",
+        &path("character.glb"),
+        "-o",
+        &path("talking.glb"),
+        "--json",
+    ];
+    let run = ohgesture(&args);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let summary: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(
+        (summary["target_rig"].as_str(), summary["bones"].as_array().unwrap().len()),
+        (Some("mixamo"), 52)
+    );
+    let bytes = std::fs::read(path("talking.glb")).unwrap();
+    let text = String::from_utf8_lossy(&bytes);
+    assert!(bytes.starts_with(b"glTF") && text.contains("\"ohgesture\"") && text.contains("\"mannequin\""));
+    let wrong = ohgesture(&[
+        "retarget",
+        zeggs.to_str().unwrap(),
+        "--to",
+        &path("character.glb"),
+        "-o",
+        &path("t.bvh"),
+    ]);
+    assert!(!wrong.status.success() && String::from_utf8_lossy(&wrong.stderr).contains("written as .glb"));
+}

@@ -9,6 +9,7 @@ use crate::Error;
 use glam::{DQuat, DVec3, Mat4};
 use gltf_json as json;
 use json::validation::{Checked::Valid, USize64};
+use motion::pose::LocalPose;
 use motion::Bvh;
 use std::path::Path;
 
@@ -73,11 +74,11 @@ pub fn to_glb(bvh: &Bvh, options: &GlbOptions) -> Result<Vec<u8>, Error> {
     file.finish()
 }
 
-/// A glTF document and its binary chunk, being filled.
+/// A glTF document and its binary chunk (buffer 0), being filled.
 #[derive(Default)]
-struct Builder {
-    root: json::Root,
-    bin: Vec<u8>,
+pub(crate) struct Builder {
+    pub root: json::Root,
+    pub bin: Vec<u8>,
 }
 
 impl Builder {
@@ -107,32 +108,50 @@ impl Builder {
     /// One animation: each joint's rotation every frame, and the translation of joints whose
     /// position is animated (those with position channels), sampled linearly at the motion's rate.
     fn animation(&mut self, bvh: &Bvh, unit_m: f64, nodes: &[json::Index<json::Node>]) {
-        let mut pose = bvh.local_pose();
+        let translated: Vec<bool> =
+            bvh.skeleton.joints.iter().map(|j| j.channels.iter().any(|c| !c.is_rotation())).collect();
+        let animation =
+            self.pose_animation("motion", &bvh.local_pose(), bvh.frame_time_s, unit_m, nodes, &translated);
+        self.root.animations.push(animation);
+    }
+
+    /// An animation of `pose` on `nodes` (joint `j` drives `nodes[j]`): every rotation, and the
+    /// translations (times `unit_m`) of the joints marked in `translated`.
+    pub(crate) fn pose_animation(
+        &mut self,
+        name: &str,
+        pose: &LocalPose,
+        frame_time_s: f64,
+        unit_m: f64,
+        nodes: &[json::Index<json::Node>],
+        translated: &[bool],
+    ) -> json::Animation {
+        let mut rot = pose.rot.clone();
         // Neighbouring keys in one hemisphere, so that slerp takes the short way.
-        motion::rotation::unroll(&mut pose.rot, pose.joints);
+        motion::rotation::unroll(&mut rot, pose.joints);
         let frames = pose.frames;
-        let times: Vec<f32> = (0..frames).map(|f| (f as f64 * bvh.frame_time_s) as f32).collect();
+        let times: Vec<f32> = (0..frames).map(|f| (f as f64 * frame_time_s) as f32).collect();
         let input = self.floats(&times, json::accessor::Type::Scalar, None, true);
         let mut animation = json::Animation {
             extensions: None,
             extras: Default::default(),
             channels: vec![],
-            name: Some("motion".into()),
+            name: Some(name.into()),
             samplers: vec![],
         };
-        for (j, joint) in bvh.skeleton.joints.iter().enumerate() {
+        for (j, &node) in nodes.iter().enumerate() {
             let keys = |f: usize| pose.index(f, j);
-            let rotations: Vec<f32> = (0..frames).flat_map(|f| quat_xyzw(pose.rot[keys(f)])).collect();
+            let rotations: Vec<f32> = (0..frames).flat_map(|f| quat_xyzw(rot[keys(f)])).collect();
             let output = self.floats(&rotations, json::accessor::Type::Vec4, None, false);
-            add_channel(&mut animation, input, output, nodes[j], json::animation::Property::Rotation);
-            if joint.channels.iter().any(|c| !c.is_rotation()) {
+            add_channel(&mut animation, input, output, node, json::animation::Property::Rotation);
+            if translated[j] {
                 let positions: Vec<f32> =
                     (0..frames).flat_map(|f| (pose.pos[keys(f)] * unit_m).as_vec3().to_array()).collect();
                 let output = self.floats(&positions, json::accessor::Type::Vec3, None, false);
-                add_channel(&mut animation, input, output, nodes[j], json::animation::Property::Translation);
+                add_channel(&mut animation, input, output, node, json::animation::Property::Translation);
             }
         }
-        self.root.animations.push(animation);
+        animation
     }
 
     /// The mannequin of the skeleton's rest pose, skinned to `nodes`; returns the mesh's node.
@@ -296,37 +315,71 @@ impl Builder {
     }
 
     /// The GLB container: a 12-byte header, the JSON chunk (padded with spaces) and the binary chunk.
-    fn finish(mut self) -> Result<Vec<u8>, Error> {
-        self.root.asset = json::Asset {
-            generator: Some(format!("ohgesture {}", env!("CARGO_PKG_VERSION"))),
-            version: "2.0".into(),
-            copyright: None,
-            extensions: None,
-            extras: Default::default(),
-            min_version: None,
-        };
-        self.root.buffers = vec![json::Buffer {
-            byte_length: USize64::from(self.bin.len()),
-            name: None,
-            uri: None,
-            extensions: None,
-            extras: Default::default(),
-        }];
-        let mut text = json::serialize::to_vec(&self.root).map_err(|e| Error::Json(e.to_string()))?;
-        text.resize(text.len().next_multiple_of(4), b' ');
-        let total = 12 + 8 + text.len() + 8 + self.bin.len();
-        let total = u32::try_from(total).map_err(|_| Error::TooLarge(total))?;
-        let mut out = Vec::with_capacity(total as usize);
-        out.extend_from_slice(b"glTF");
-        out.extend_from_slice(&2u32.to_le_bytes());
-        out.extend_from_slice(&total.to_le_bytes());
-        for (kind, chunk) in [(b"JSON", &text), (b"BIN\0", &self.bin)] {
-            out.extend_from_slice(&(chunk.len() as u32).to_le_bytes());
-            out.extend_from_slice(kind);
-            out.extend_from_slice(chunk);
+    /// The GLB file: the document with buffer 0 sized to the binary chunk (a new document also
+    /// gets its buffer and the generator's name).
+    pub(crate) fn finish(mut self) -> Result<Vec<u8>, Error> {
+        match self.root.buffers.first_mut() {
+            Some(buffer) => buffer.byte_length = USize64::from(self.bin.len()),
+            None => {
+                self.root.asset.generator = Some(format!("ohgesture {}", env!("CARGO_PKG_VERSION")));
+                self.root.buffers = vec![json::Buffer {
+                    byte_length: USize64::from(self.bin.len()),
+                    name: None,
+                    uri: None,
+                    extensions: None,
+                    extras: Default::default(),
+                }];
+            }
         }
-        Ok(out)
+        container(&self.root, &self.bin)
     }
+}
+
+/// The GLB container: a 12-byte header, the JSON chunk (padded with spaces) and the binary chunk.
+fn container(root: &json::Root, bin: &[u8]) -> Result<Vec<u8>, Error> {
+    let mut text = json::serialize::to_vec(root).map_err(|e| Error::Json(e.to_string()))?;
+    text.resize(text.len().next_multiple_of(4), b' ');
+    let total = 12 + 8 + text.len() + 8 + bin.len();
+    let total = u32::try_from(total).map_err(|_| Error::TooLarge(total))?;
+    let mut out = Vec::with_capacity(total as usize);
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&total.to_le_bytes());
+    for (kind, chunk) in [(b"JSON", text.as_slice()), (b"BIN\0", bin)] {
+        out.extend_from_slice(&(chunk.len() as u32).to_le_bytes());
+        out.extend_from_slice(kind);
+        out.extend_from_slice(chunk);
+    }
+    Ok(out)
+}
+
+/// The document and binary chunk of a GLB file, `what` naming it in errors.
+pub(crate) fn parse_container(bytes: &[u8], what: &str) -> Result<Builder, Error> {
+    let bad = |why: &str| Error::Glb(format!("{what}: {why}"));
+    let word =
+        |at: usize| -> Option<u32> { Some(u32::from_le_bytes(bytes.get(at..at + 4)?.try_into().ok()?)) };
+    if bytes.get(..4) != Some(b"glTF") || word(4) != Some(2) {
+        return Err(bad("not a binary glTF 2.0 file (.glb)"));
+    }
+    let (mut at, mut root, mut bin) = (12, None, Vec::new());
+    while let (Some(length), Some(kind)) = (word(at), bytes.get(at + 4..at + 8)) {
+        let chunk =
+            bytes.get(at + 8..at + 8 + length as usize).ok_or_else(|| bad("a chunk runs past the end"))?;
+        match kind {
+            b"JSON" => {
+                root = Some(json::Root::from_slice(chunk).map_err(|e| bad(&format!("its JSON: {e}")))?)
+            }
+            b"BIN\0" => bin = chunk.to_vec(),
+            _ => {}
+        }
+        at += 8 + length as usize;
+    }
+    let root = root.ok_or_else(|| bad("no JSON chunk"))?;
+    if root.buffers.len() != 1 || root.buffers[0].uri.is_some() {
+        return Err(bad("expected a self-contained .glb (one buffer, in the file)"));
+    }
+    bin.resize(bin.len().next_multiple_of(4), 0);
+    Ok(Builder { root, bin })
 }
 
 fn add_channel(

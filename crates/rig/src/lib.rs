@@ -9,11 +9,13 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod character;
 mod glb;
 pub mod humanoid;
 mod mannequin;
 mod retarget;
 
+pub use character::Character;
 pub use glb::{to_glb, write_glb, GlbOptions, MeshKind};
 pub use humanoid::RigMap;
 pub use mannequin::SkinnedMesh;
@@ -30,6 +32,9 @@ pub enum Error {
     Unit(f64),
     #[error("{0} bytes: a binary glTF holds at most 4 GiB")]
     TooLarge(usize),
+    /// A .glb that cannot be read.
+    #[error("{0}")]
+    Glb(String),
     #[error("writing the glTF JSON: {0}")]
     Json(String),
     /// A humanoid map that does not fit its skeleton.

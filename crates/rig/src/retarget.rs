@@ -34,71 +34,126 @@ pub fn retarget(
     target: &Skeleton,
     target_map: &RigMap,
 ) -> Result<(Bvh, Report), Error> {
+    let hips = target_map.joints[0].ok_or_else(|| Error::Map("the target has no hips".into()))?;
+    let rest = Rest::of_bvh(target, hips);
+    let (pose, report) = solve(source, source_map, &rest, target_map)?;
+    let bvh =
+        Bvh::from_local_pose(target, &pose, source.frame_time_s).map_err(|e| Error::Map(e.to_string()))?;
+    Ok((bvh, report))
+}
+
+/// A skeleton to retarget onto, in its rest pose (the pose its mesh was bound in): joints listed
+/// parents first.
+pub(crate) struct Rest<'a> {
+    pub skeleton: &'a Skeleton,
+    /// Each joint's rest rotation relative to its parent (the identity for a BVH).
+    pub local_rot: Vec<DQuat>,
+    /// Each joint's rest translation relative to its parent (a BVH's OFFSET).
+    pub local_pos: Vec<DVec3>,
+    /// The transform above the root joints (a glTF armature node): rotation, translation, uniform scale.
+    pub outer: (DQuat, DVec3, f64),
+    /// The joint whose translation carries the hips' motion, and the hips' rest offset below it.
+    pub carrier: Option<(usize, DVec3)>,
+}
+
+impl<'a> Rest<'a> {
+    /// A BVH skeleton: rest rotations are the identity, and the hips' motion goes to the position
+    /// channels of the hips or of their nearest ancestor that has them.
+    fn of_bvh(skeleton: &'a Skeleton, hips: usize) -> Self {
+        let n = skeleton.joints.len();
+        Rest {
+            skeleton,
+            local_rot: vec![DQuat::IDENTITY; n],
+            local_pos: skeleton.joints.iter().map(|j| j.offset).collect(),
+            outer: (DQuat::IDENTITY, DVec3::ZERO, 1.0),
+            carrier: translation_carrier(skeleton, hips),
+        }
+    }
+
+    /// World rotations and positions of the rest pose.
+    fn world(&self) -> (Vec<DQuat>, Vec<DVec3>) {
+        let mut rot: Vec<DQuat> = Vec::with_capacity(self.local_rot.len());
+        let mut pos: Vec<DVec3> = Vec::with_capacity(self.local_rot.len());
+        for (t, joint) in self.skeleton.joints.iter().enumerate() {
+            let (prot, ppos) = self.parent_frame(joint.parent.filter(|&p| p < t), &rot, &pos);
+            rot.push(prot * self.local_rot[t]);
+            pos.push(ppos + prot * (self.local_pos[t] * self.outer.2));
+        }
+        (rot, pos)
+    }
+
+    /// The world rotation and position of a joint's parent (the outer transform for a root).
+    fn parent_frame(&self, parent: Option<usize>, rot: &[DQuat], pos: &[DVec3]) -> (DQuat, DVec3) {
+        parent.map_or((self.outer.0, self.outer.1), |p| (rot[p], pos[p]))
+    }
+}
+
+/// The target's local pose on every frame of `source` (rest translations, except the carrier's).
+pub(crate) fn solve(
+    source: &Bvh,
+    source_map: &RigMap,
+    target: &Rest,
+    target_map: &RigMap,
+) -> Result<(LocalPose, Report), Error> {
     let shared: Vec<(usize, usize, usize)> =
         (0..BONES.len()).filter_map(|b| Some((b, source_map.joints[b]?, target_map.joints[b]?))).collect();
-    if !shared.iter().any(|&(b, _, _)| b == 0) {
+    let Some(&(_, source_hips, _)) = shared.iter().find(|&&(b, _, _)| b == 0) else {
         return Err(Error::Map("the rigs share no hips".into()));
-    }
-    let (rest_s, rest_t) = (rest_positions(&source.skeleton), rest_positions(target));
-    let bones: Vec<Carried> =
-        shared.iter().map(|&(b, s, t)| Carried::new(b, s, t, &shared, &rest_s, &rest_t)).collect();
+    };
+    let rest_s = rest_positions(&source.skeleton);
+    let (rest_rot_t, rest_t) = target.world();
+    let bones: Vec<Carried> = shared
+        .iter()
+        .map(|&(b, s, t)| Carried::new(b, s, t, &shared, &rest_s, &rest_t, rest_rot_t[t]))
+        .collect();
     let scale = leg_ratio(&shared, &rest_s, &rest_t);
     let pose = source.local_pose();
     let (grot_s, gpos_s) = motion::fk::fk(&source.skeleton.parents(), &pose);
-    let carrier = translation_carrier(target, target_map.joints[0].expect("shared hips"));
+    let joints = target.skeleton.joints.len();
     let mut out = LocalPose {
-        joints: target.joints.len(),
+        joints,
         frames: pose.frames,
-        rot: Vec::with_capacity(pose.frames * target.joints.len()),
-        pos: Vec::with_capacity(pose.frames * target.joints.len()),
+        rot: Vec::with_capacity(pose.frames * joints),
+        pos: Vec::with_capacity(pose.frames * joints),
     };
     let by_target: Vec<Option<&Carried>> =
-        (0..target.joints.len()).map(|t| bones.iter().find(|c| c.target == t)).collect();
+        (0..joints).map(|t| bones.iter().find(|c| c.target == t)).collect();
     let ns = source.skeleton.joints.len();
     for f in 0..pose.frames {
         let (grot, gpos) = (&grot_s[f * ns..(f + 1) * ns], &gpos_s[f * ns..(f + 1) * ns]);
-        let hips_at = gpos[source_map.joints[0].expect("shared hips")] * scale;
-        let mut world_rot = vec![DQuat::IDENTITY; target.joints.len()];
-        let mut world_pos = vec![DVec3::ZERO; target.joints.len()];
-        for (t, joint) in target.joints.iter().enumerate() {
-            let parent = joint.parent.filter(|&p| p < t);
-            let (prot, ppos) =
-                parent.map_or((DQuat::IDENTITY, DVec3::ZERO), |p| (world_rot[p], world_pos[p]));
-            let rot = by_target[t].map_or(prot, |c| c.world_rotation(grot, gpos));
-            let local_rot = (prot.inverse() * rot).normalize();
-            let mut local_pos = joint.offset;
-            if let Some((_, below)) = carrier.filter(|(c, _)| *c == t) {
+        let hips_at = gpos[source_hips] * scale;
+        let (mut world_rot, mut world_pos) = (Vec::with_capacity(joints), Vec::with_capacity(joints));
+        for (t, joint) in target.skeleton.joints.iter().enumerate() {
+            let (prot, ppos) = target.parent_frame(joint.parent.filter(|&p| p < t), &world_rot, &world_pos);
+            let rot = by_target[t].map_or(prot * target.local_rot[t], |c| c.world_rotation(grot, gpos));
+            let mut local_pos = target.local_pos[t];
+            if let Some((_, below)) = target.carrier.filter(|(c, _)| *c == t) {
                 // Where this joint must be for the hips (`below` it, through joints at rest) to land.
-                local_pos = prot.inverse() * (hips_at - rot * below - ppos);
+                local_pos =
+                    prot.inverse() * (hips_at - rot * (below * target.outer.2) - ppos) / target.outer.2;
             }
-            world_rot[t] = rot;
-            world_pos[t] = ppos + prot * local_pos;
-            out.rot.push(local_rot);
+            world_pos.push(ppos + prot * (local_pos * target.outer.2));
+            world_rot.push(rot);
+            out.rot.push((prot.inverse() * rot).normalize());
             out.pos.push(local_pos);
         }
     }
-    let bvh =
-        Bvh::from_local_pose(target, &out, source.frame_time_s).map_err(|e| Error::Map(e.to_string()))?;
+    let (src, tgt) = (&source.skeleton, target.skeleton);
     let name = |s: &Skeleton, j: usize| s.joints[j].name.clone();
     let report = Report {
-        bones: shared
-            .iter()
-            .map(|&(b, s, t)| (BONES[b].name.clone(), name(&source.skeleton, s), name(target, t)))
-            .collect(),
-        unmatched: (0..target.joints.len())
-            .filter(|t| by_target[*t].is_none())
-            .map(|t| name(target, t))
-            .collect(),
+        bones: shared.iter().map(|&(b, s, t)| (BONES[b].name.clone(), name(src, s), name(tgt, t))).collect(),
+        unmatched: (0..joints).filter(|t| by_target[*t].is_none()).map(|t| name(tgt, t)).collect(),
         scale,
     };
-    Ok((bvh, report))
+    Ok((out, report))
 }
 
 /// One humanoid bone carried from a source joint to a target joint.
 struct Carried {
     source: usize,
     target: usize,
-    /// The rest-direction alignment, target rest → source rest (world).
+    /// The target joint's world rotation while the source is at rest: its rest world rotation,
+    /// turned so that its bone points along the source's rest bone.
     align: DQuat,
     /// The source joint that gives the bone's direction, and the bone's rest direction in the source.
     toward: Option<(usize, DVec3)>,
@@ -112,6 +167,7 @@ impl Carried {
         shared: &[(usize, usize, usize)],
         rest_s: &[DVec3],
         rest_t: &[DVec3],
+        rest_rot_t: DQuat,
     ) -> Self {
         let next = BONES[b].next.iter().find_map(|n| shared.iter().find(|(nb, _, _)| nb == n));
         let directions = next.and_then(|&(_, ns, nt)| {
@@ -120,9 +176,10 @@ impl Carried {
         });
         match directions {
             Some((ns, ds, dt)) => {
-                Carried { source, target, align: DQuat::from_rotation_arc(dt, ds), toward: Some((ns, ds)) }
+                let align = DQuat::from_rotation_arc(dt, ds) * rest_rot_t;
+                Carried { source, target, align, toward: Some((ns, ds)) }
             }
-            None => Carried { source, target, align: DQuat::IDENTITY, toward: None },
+            None => Carried { source, target, align: rest_rot_t, toward: None },
         }
     }
 

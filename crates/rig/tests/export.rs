@@ -1,7 +1,10 @@
 //! The exported glTF, read back with the `gltf` crate: its joints stand where our forward kinematics
 //! of the BVH puts them, its skin moves the mannequin rigidly with its bones, and bad input is an error.
 
-use glam::{Mat4, Quat, Vec3};
+mod common;
+
+use common::world_positions;
+use glam::{Mat4, Vec3};
 use motion::{Bvh, ReadOptions};
 use rig::{to_glb, GlbOptions, MeshKind};
 
@@ -33,55 +36,6 @@ Frame Time: 0.0333333
 5 91 -2 10 20 30 -40 5 170 90 -30 60
 10 92 -4 175 -60 -120 80 -170 10 -179 45 0
 ";
-
-/// World positions of every node at key `frame`, from the file alone: node TRS, with the animation's
-/// key `frame` replacing what it animates, composed down the node tree.
-fn world_positions(bytes: &[u8], frame: usize, frame_time_s: f64) -> Vec<(String, Vec3, Mat4)> {
-    let gltf = gltf::Gltf::from_slice(bytes).expect("a valid glb");
-    let blob = gltf.blob.as_deref().expect("a binary chunk");
-    let doc = &gltf.document;
-    let mut local: Vec<(Vec3, Quat)> = doc
-        .nodes()
-        .map(|n| {
-            let (t, r, _) = n.transform().decomposed();
-            (Vec3::from(t), Quat::from_array(r))
-        })
-        .collect();
-    let animation = doc.animations().next().expect("one animation");
-    for channel in animation.channels() {
-        let reader = channel.reader(|_| Some(blob));
-        let node = channel.target().node().index();
-        match reader.read_outputs().unwrap() {
-            gltf::animation::util::ReadOutputs::Rotations(r) => {
-                local[node].1 = Quat::from_array(r.into_f32().nth(frame).unwrap())
-            }
-            gltf::animation::util::ReadOutputs::Translations(mut t) => {
-                local[node].0 = Vec3::from(t.nth(frame).unwrap())
-            }
-            _ => panic!("only rotations and translations are animated"),
-        }
-        let time = reader.read_inputs().unwrap().nth(frame).unwrap();
-        assert!((f64::from(time) - frame as f64 * frame_time_s).abs() < 1e-4, "key {frame} at {time} s");
-    }
-    let mut world = vec![None; local.len()];
-    fn visit(node: gltf::Node, parent: Mat4, local: &[(Vec3, Quat)], world: &mut [Option<Mat4>]) {
-        let (t, r) = local[node.index()];
-        let m = parent * Mat4::from_rotation_translation(r, t);
-        world[node.index()] = Some(m);
-        for child in node.children() {
-            visit(child, m, local, world);
-        }
-    }
-    for node in doc.default_scene().unwrap().nodes() {
-        visit(node, Mat4::IDENTITY, &local, &mut world);
-    }
-    doc.nodes()
-        .map(|n| {
-            let m = world[n.index()].expect("every node is in the scene");
-            (n.name().unwrap_or("").to_string(), m.w_axis.truncate(), m)
-        })
-        .collect()
-}
 
 /// Our forward kinematics of `bvh` at `frame`, metres.
 fn fk_m(bvh: &Bvh, frame: usize, unit_m: f64) -> Vec<Vec3> {

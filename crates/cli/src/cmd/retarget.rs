@@ -4,7 +4,7 @@ use super::export::{self, Units};
 use anyhow::{bail, Context};
 use clap::Args;
 use motion::{Bvh, ReadOptions};
-use rig::RigMap;
+use rig::{Character, RigMap};
 use std::path::{Path, PathBuf};
 
 /// The options of `ohgesture retarget` (its description is the `after_help` text).
@@ -20,12 +20,14 @@ leftFoot, leftToes). Target joints that get no source keep their rest rotation a
 
 Examples:
   ohgesture retarget generated.bvh --to mixamo_character.bvh -o on_mixamo.bvh
+  ohgesture retarget generated.bvh --to my_avatar.glb -o my_avatar_talking.glb
   ohgesture retarget generated.bvh --to rig.bvh --map rig_map.toml -o on_rig.glb"
 )]
 pub struct RetargetArgs {
     /// The motion to carry over (BVH).
     input: PathBuf,
-    /// A BVH of the target skeleton (its motion is ignored).
+    /// The target: a BVH of its skeleton (its motion is ignored), or a character (.glb with a
+    /// skinned humanoid), which is written back with the motion as its first animation.
     #[arg(long)]
     to: PathBuf,
     /// The target's humanoid bones (default: found by the built-in rigs' names).
@@ -46,35 +48,16 @@ pub struct RetargetArgs {
 }
 
 pub fn run(args: RetargetArgs) -> anyhow::Result<()> {
-    if args.to.extension().is_some_and(|e| e.eq_ignore_ascii_case("glb")) {
-        bail!("{}: a .glb target is not read yet; give a BVH of the target skeleton", args.to.display());
-    }
     let source = Bvh::read(&args.input, ReadOptions::default())?;
-    let target = Bvh::read(&args.to, ReadOptions::default())?.skeleton;
-    let map = |path: &Option<PathBuf>, skeleton: &motion::Skeleton, file: &Path| -> anyhow::Result<RigMap> {
-        match path {
-            Some(path) => Ok(RigMap::read(path, skeleton)?),
-            None => RigMap::detect(skeleton).with_context(|| file.display().to_string()),
-        }
-    };
-    let source_map = map(&args.source_map, &source.skeleton, &args.input)?;
-    let target_map = map(&args.map, &target, &args.to)?;
-    let (bvh, report) = rig::retarget(&source, &source_map, &target, &target_map)?;
-    if export::is_glb(&args.output) {
-        export::write(
-            &bvh,
-            &rig::GlbOptions { unit_m: args.units.metres(), ..Default::default() },
-            &args.output,
-        )?;
+    let source_map = rig_map(&args.source_map, &source.skeleton, &args.input)?;
+    let (frames, target_map, report) = if export::is_glb(&args.to) {
+        onto_character(&args, &source, &source_map)?
     } else {
-        bvh.write(&args.output).with_context(|| format!("writing {}", args.output.display()))?;
-    }
+        onto_skeleton(&args, &source, &source_map)?
+    };
     if !report.unmatched.is_empty() {
-        tracing::warn!(
-            "{} target joints got no source and keep their rest pose: {}",
-            report.unmatched.len(),
-            report.unmatched.join(", ")
-        );
+        let (n, names) = (report.unmatched.len(), report.unmatched.join(", "));
+        tracing::warn!("{n} target joints got no source and keep their rest pose: {names}");
     }
     if args.json {
         let bones: Vec<_> = report
@@ -84,9 +67,51 @@ pub fn run(args: RetargetArgs) -> anyhow::Result<()> {
             .collect();
         let summary = serde_json::json!({
             "output": args.output, "source_rig": source_map.source, "target_rig": target_map.source,
-            "bones": bones, "unmatched": report.unmatched, "scale": report.scale, "frames": bvh.frames(),
+            "bones": bones, "unmatched": report.unmatched, "scale": report.scale, "frames": frames,
         });
         println!("{}", serde_json::to_string_pretty(&summary)?);
     }
     Ok(())
+}
+
+/// The humanoid bones of `skeleton` (read from `file`): from a map file, or found by their names.
+fn rig_map(map: &Option<PathBuf>, skeleton: &motion::Skeleton, file: &Path) -> anyhow::Result<RigMap> {
+    match map {
+        Some(path) => Ok(RigMap::read(path, skeleton)?),
+        None => RigMap::detect(skeleton).with_context(|| file.display().to_string()),
+    }
+}
+
+/// Onto the skeleton of a BVH, written as BVH or as glTF with the mannequin.
+fn onto_skeleton(
+    args: &RetargetArgs,
+    source: &Bvh,
+    source_map: &RigMap,
+) -> anyhow::Result<(usize, RigMap, rig::Report)> {
+    let target = Bvh::read(&args.to, ReadOptions::default())?.skeleton;
+    let target_map = rig_map(&args.map, &target, &args.to)?;
+    let (bvh, report) = rig::retarget(source, source_map, &target, &target_map)?;
+    if export::is_glb(&args.output) {
+        let options = rig::GlbOptions { unit_m: args.units.metres(), ..Default::default() };
+        export::write(&bvh, &options, &args.output)?;
+    } else {
+        bvh.write(&args.output).with_context(|| format!("writing {}", args.output.display()))?;
+    }
+    Ok((bvh.frames(), target_map, report))
+}
+
+/// Onto a character (.glb): the character's file with the motion as its first animation.
+fn onto_character(
+    args: &RetargetArgs,
+    source: &Bvh,
+    source_map: &RigMap,
+) -> anyhow::Result<(usize, RigMap, rig::Report)> {
+    if !export::is_glb(&args.output) {
+        bail!("{}: a character (.glb) is written as .glb; name the output so", args.output.display());
+    }
+    let character = Character::read(&args.to)?;
+    let target_map = rig_map(&args.map, character.skeleton(), &args.to)?;
+    let (bytes, report) = character.animate(source, source_map, &target_map)?;
+    fileio::write_atomic(&args.output, &bytes)?;
+    Ok((source.frames(), target_map, report))
 }
