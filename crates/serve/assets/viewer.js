@@ -46,16 +46,17 @@ class Figure {
     scene.add(this.group, this.lines, this.spheres);
   }
 
-  /// Adds the mannequin of `glb` (binary glTF in metres; the BVH is in `unitM` metres per unit),
-  /// animated by its own clip, in the figure's colour. A file that does not load leaves the stick figure.
-  async dress(glb, unitM) {
+  /// Adds the skinned figure of `glb` (binary glTF in metres; the BVH is in `unitM` metres per unit),
+  /// animated by its first clip: the mannequin in the figure's colour, or a user's character in its
+  /// own materials. A file that does not load leaves the stick figure.
+  async dress(glb, unitM, ownMaterials) {
     if (!glb || glb.byteLength === 0) return;
     try {
       const gltf = await new GLTFLoader().parseAsync(glb, '');
       const model = gltf.scene;
       model.scale.setScalar(1 / unitM);
       model.traverse((o) => {
-        if (o.isSkinnedMesh) {
+        if (o.isSkinnedMesh && !ownMaterials) {
           o.material = new THREE.MeshLambertMaterial({ color: this.color });
           o.frustumCulled = false;
         }
@@ -97,10 +98,10 @@ class Figure {
 
 // Shows `texts` (generated first, then the reference) side by side, dressed in `glbs` where given,
 // and frames the camera on them.
-async function show(texts, glbs = [], unitM = 0.01) {
+async function show(texts, glbs = [], unitM = 0.01, ownMaterials = []) {
   figures.forEach((f) => f.dispose());
   figures = texts.map((text, i) => new Figure(text, i === 0 ? 0x6fc3ff : 0xff9a6f));
-  await Promise.all(figures.map((f, i) => f.dress(glbs[i], unitM)));
+  await Promise.all(figures.map((f, i) => f.dress(glbs[i], unitM, ownMaterials[i])));
   figures.forEach((f) => f.display($('skeleton').checked));
   state.mannequins = figures.filter((f) => f.mannequin).length;
   const box = figures[0].pose(0, 0);
@@ -220,7 +221,7 @@ async function start() {
   if (urls.length) {
     const texts = await Promise.all(urls.map(async (u) => (await fetch(u)).text()));
     const glbs = await Promise.all((config.characters || []).map(async (u) => (await fetch(u)).arrayBuffer()));
-    await show(texts, glbs, config.unit_m || 0.01);
+    await show(texts, glbs, config.unit_m || 0.01, config.own_materials || []);
     play();
   }
   requestAnimationFrame(tick);

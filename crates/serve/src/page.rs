@@ -47,6 +47,7 @@ impl ViewFiles {
             "motion": text(&self.motion),
             "compare": self.compare.as_deref().map(text),
             "characters": characters,
+            "own_materials": [self.character.is_some(), false],
             "unit_m": rig::GlbOptions::default().unit_m,
             "audio": self.audio.as_ref().map(|(bytes, content_type)| data_url(content_type, bytes)),
             "emotion": self.emotion,
@@ -81,6 +82,7 @@ mod tests {
             compare: None,
             audio: Some((vec![1, 2, 3], "audio/wav")),
             emotion: Some("</script><b>sad".into()),
+            character: None,
         };
         let page = files.standalone_html();
         assert!(assets::source("/").contains(IMPORT_MAP) && assets::source("/").contains(VIEWER_SCRIPT));

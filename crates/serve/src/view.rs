@@ -19,6 +19,9 @@ pub struct ViewFiles {
     pub audio: Option<(Vec<u8>, &'static str)>,
     /// The emotion label shown.
     pub emotion: Option<String>,
+    /// A user's character (the bytes of a `.glb` with a skinned humanoid) that plays the motion in
+    /// place of the mannequin (the compared motion keeps the mannequin).
+    pub character: Option<Vec<u8>>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -27,6 +30,8 @@ pub enum ViewError {
     Read { path: String, source: std::io::Error },
     #[error(transparent)]
     Bvh(#[from] motion::BvhError),
+    #[error("{path}: {source}")]
+    Character { path: String, source: rig::Error },
 }
 
 impl ViewFiles {
@@ -50,7 +55,30 @@ impl ViewFiles {
             }
             None => None,
         };
-        Ok(Self { motion: read_bvh(motion)?, compare: compare.map(read_bvh).transpose()?, audio, emotion })
+        let (motion, compare) = (read_bvh(motion)?, compare.map(read_bvh).transpose()?);
+        Ok(Self { motion, compare, audio, emotion, character: None })
+    }
+
+    /// Plays the motion on the character in the `.glb` at `path`, checking now that it retargets.
+    pub fn with_character(self, path: &Path) -> Result<Self, ViewError> {
+        let bytes = std::fs::read(path)
+            .map_err(|source| ViewError::Read { path: path.display().to_string(), source })?;
+        let files = Self { character: Some(bytes), ..self };
+        files
+            .on_character()
+            .map_err(|source| ViewError::Character { path: path.display().to_string(), source })?;
+        Ok(files)
+    }
+
+    /// The motion retargeted onto the character (`None` without one).
+    fn on_character(&self) -> Result<Option<Vec<u8>>, rig::Error> {
+        let Some(bytes) = &self.character else { return Ok(None) };
+        let motion = Bvh::parse(&self.motion, "motion.bvh", ReadOptions::default())
+            .map_err(|e| rig::Error::Map(e.to_string()))?;
+        let character = rig::Character::parse(bytes, "the character")?;
+        let (source_map, map) =
+            (rig::RigMap::detect(&motion.skeleton)?, rig::RigMap::detect(character.skeleton())?);
+        Ok(Some(character.animate(&motion, &source_map, &map)?.0))
     }
 
     /// The viewer page, its configuration and the files, with the default head timeout.
@@ -59,6 +87,7 @@ impl ViewFiles {
             "motion": "/files/motion.bvh",
             "compare": self.compare.as_ref().map(|_| "/files/compare.bvh"),
             "characters": self.compare.as_ref().map_or(vec!["/files/motion.glb"], |_| vec!["/files/motion.glb", "/files/compare.glb"]),
+            "own_materials": [self.character.is_some(), false],
             "unit_m": rig::GlbOptions::default().unit_m,
             "audio": self.audio.as_ref().map(|_| "/files/speech"),
             "emotion": self.emotion,
@@ -83,8 +112,9 @@ impl ViewFiles {
 }
 
 impl ViewFiles {
-    /// The motion and the compared motion as binary glTF with the mannequin (`rig`), for the
-    /// skinned figures; empty for a motion that does not export (the page then draws its skeleton).
+    /// The motion (on the user's character, or the mannequin) and the compared motion (on the
+    /// mannequin) as binary glTF, for the skinned figures; empty for a motion that does not export
+    /// (the page then draws its skeleton).
     pub fn characters(&self) -> [Vec<u8>; 2] {
         let glb = |text: Option<&String>| -> Vec<u8> {
             let Some(text) = text else { return Vec::new() };
@@ -96,7 +126,15 @@ impl ViewFiles {
                 Vec::new()
             })
         };
-        [glb(Some(&self.motion)), glb(self.compare.as_ref())]
+        let motion = match self.on_character() {
+            Ok(Some(bytes)) => bytes,
+            Ok(None) => glb(Some(&self.motion)),
+            Err(e) => {
+                tracing::warn!("the character does not play the motion: {e}");
+                glb(Some(&self.motion))
+            }
+        };
+        [motion, glb(self.compare.as_ref())]
     }
 }
 

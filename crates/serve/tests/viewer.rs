@@ -49,21 +49,33 @@ fn page_state(url: &str, budget_ms: u32) -> (usize, usize, f64, usize, usize) {
     (count("joints"), count("frame"), number("time"), count("rendered"), count("mannequins"))
 }
 
-/// Luminance variance and the counts of the generated (blue) and reference (orange) figures' pixels.
-fn inspect(png_path: &Path) -> (f64, usize, usize) {
+/// Luminance variance and the counts of the generated (blue), reference (orange) and light grey
+/// (a character's own material) pixels.
+fn inspect(png_path: &Path) -> (f64, usize, usize, usize) {
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(png_path).unwrap()));
     let mut reader = decoder.read_info().unwrap();
     let mut buf = vec![0; reader.output_buffer_size().unwrap()];
     let info = reader.next_frame(&mut buf).unwrap();
     let channels = info.color_type.samples();
-    let pixels: Vec<&[u8]> = buf[..info.buffer_size()].chunks(channels).collect();
+    // The stage only: the bars at the top (36 px) and bottom (40 px) hold the controls, whose
+    // slider is blue.
+    let row = info.width as usize * channels;
+    let stage = &buf[36 * row..info.buffer_size() - 40 * row];
+    let pixels: Vec<&[u8]> = stage.chunks(channels).collect();
     let luma: Vec<f64> =
         pixels.iter().map(|p| 0.299 * p[0] as f64 + 0.587 * p[1] as f64 + 0.114 * p[2] as f64).collect();
     let mean = luma.iter().sum::<f64>() / luma.len() as f64;
     let variance = luma.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / luma.len() as f64;
     let blue = pixels.iter().filter(|p| p[2] > 150 && p[2] as i32 - p[0] as i32 > 60).count();
     let orange = pixels.iter().filter(|p| p[0] > 150 && p[0] as i32 - p[2] as i32 > 60).count();
-    (variance, blue, orange)
+    let grey = pixels
+        .iter()
+        .filter(|p| {
+            p[..3].iter().all(|&c| c > 120)
+                && p[..3].iter().max().unwrap() - p[..3].iter().min().unwrap() < 30
+        })
+        .count();
+    (variance, blue, orange, grey)
 }
 
 /// Two generated motions of `seconds` to show side by side, or `None` (with the reason printed) where
@@ -79,6 +91,7 @@ fn two_motions(dir: &Path, seconds: f64, emotion: &str) -> Option<ViewFiles> {
         compare: Some(generated(&generator, seconds, 2)),
         audio: None,
         emotion: Some(emotion.into()),
+        character: None,
     })
 }
 
@@ -117,7 +130,7 @@ fn the_viewer_draws_both_skeletons_and_plays() {
     let shot: PathBuf = std::env::temp_dir().join("ohgesture-viewer-test.png");
     let run = chromium(&url, 2000, &[format!("--screenshot={}", shot.display())]);
     assert!(shot.is_file(), "no screenshot: {}", String::from_utf8_lossy(&run.stderr));
-    let (variance, blue, orange) = inspect(&shot);
+    let (variance, blue, orange, _) = inspect(&shot);
     println!(
         "screenshot: {} (luminance variance {variance:.1}, {blue} blue and {orange} orange pixels)",
         shot.display()
@@ -136,4 +149,39 @@ fn the_standalone_page_plays_from_disk() {
     std::fs::write(&page, files.standalone_html()).unwrap();
     // No server: the modules and motions come from the page itself over file://.
     assert_plays(&format!("file://{}", page.display()));
+}
+
+#[test]
+#[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
+fn a_users_character_plays_the_motion() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(mut files) = two_motions(dir.path(), 2.0, "happy") else { return };
+    // A character of another rig: the Mixamo skeleton, skinned, in its own grey material.
+    let mixamo =
+        motion::Bvh::read(fileio::fixture("bvh/bvhpy_mixamo_freebvh.bvh").unwrap(), Default::default())
+            .unwrap();
+    let path = dir.path().join("character.glb");
+    rig::write_glb(&mixamo, &rig::GlbOptions::default(), &path).unwrap();
+    files = files.with_character(&path).unwrap();
+    let runtime = tokio::runtime::Runtime::new().unwrap();
+    let addr = runtime.block_on(common::start(files.app()));
+    let url = format!("http://{addr}/");
+    assert_plays(&url);
+    let shot: PathBuf = std::env::temp_dir().join("ohgesture-viewer-character.png");
+    let run = chromium(&url, 2000, &[format!("--screenshot={}", shot.display())]);
+    assert!(shot.is_file(), "no screenshot: {}", String::from_utf8_lossy(&run.stderr));
+    let (_, blue, orange, grey) = inspect(&shot);
+    println!("screenshot: {} ({blue} blue, {orange} orange, {grey} grey pixels)", shot.display());
+    assert!(
+        grey > 3000 && orange > 3000,
+        "the character (grey) and the reference mannequin (orange) are drawn"
+    );
+    assert!(
+        blue < 300,
+        "the generated motion is on the character, not the blue mannequin: {blue} blue pixels"
+    );
+    let err = ViewFiles { character: None, ..two_motions(dir.path(), 1.0, "sad").unwrap() }
+        .with_character(&dir.path().join("missing.glb"))
+        .unwrap_err();
+    assert!(err.to_string().contains("missing.glb"), "{err}");
 }

@@ -13,7 +13,8 @@ use std::time::Duration;
 #[command(after_help = "Examples:
   ohgesture view out.bvh --audio speech.wav
   ohgesture view out.bvh --compare reference.bvh --emotion happy --addr 127.0.0.1:8000 --open
-  ohgesture view out.bvh --audio speech.wav --html out.html   (one file that opens from disk)")]
+  ohgesture view out.bvh --audio speech.wav --html out.html   (one file that opens from disk)
+  ohgesture view out.bvh --audio speech.wav --character my_avatar.glb")]
 pub struct ViewArgs {
     /// The motion to show (BVH).
     motion: PathBuf,
@@ -26,6 +27,10 @@ pub struct ViewArgs {
     /// The emotion label shown.
     #[arg(long)]
     emotion: Option<String>,
+    /// Play the motion on this character (.glb with a skinned humanoid: Mixamo, Unreal, VRM, …)
+    /// instead of the mannequin.
+    #[arg(long)]
+    character: Option<PathBuf>,
     /// Where to listen; port 0 picks a free port.
     #[arg(long, default_value = "127.0.0.1:0")]
     addr: SocketAddr,
@@ -100,7 +105,11 @@ pub struct ServeArgs {
 }
 
 pub fn view(args: ViewArgs) -> anyhow::Result<()> {
-    let files = ViewFiles::read(&args.motion, args.compare.as_deref(), args.audio.as_deref(), args.emotion)?;
+    let mut files =
+        ViewFiles::read(&args.motion, args.compare.as_deref(), args.audio.as_deref(), args.emotion)?;
+    if let Some(character) = &args.character {
+        files = files.with_character(character)?;
+    }
     if let Some(html) = &args.html {
         fileio::write_atomic(html, files.standalone_html().as_bytes())?;
         eprintln!("wrote {}: open it in a browser", html.display());
