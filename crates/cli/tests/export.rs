@@ -66,15 +66,16 @@ fn a_bad_bvh_is_a_named_error_and_writes_nothing() {
     assert!(!glb.exists());
 }
 
+/// The ZeroEGGS take and the Mixamo skeleton of the fixtures.
+fn zeggs_and_mixamo() -> (std::path::PathBuf, std::path::PathBuf) {
+    let fixture = |name: &str| fileio::fixture(name).expect("the fixtures are there");
+    (fixture("zeggs/067_Speech_2_x_1_0_30fps_unifiedgesture.bvh"), fixture("bvh/bvhpy_mixamo_freebvh.bvh"))
+}
+
 #[test]
 #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn zeggs_motion_retargets_onto_mixamo_as_bvh_and_glb() {
-    let (Some(zeggs), Some(mixamo)) = (
-        fileio::fixture("zeggs/067_Speech_2_x_1_0_30fps_unifiedgesture.bvh"),
-        fileio::fixture("bvh/bvhpy_mixamo_freebvh.bvh"),
-    ) else {
-        return;
-    };
+    let (zeggs, mixamo) = zeggs_and_mixamo();
     let dir = tempfile::tempdir().unwrap();
     for ext in ["bvh", "glb"] {
         let out = dir.path().join(format!("on_mixamo.{ext}"));
@@ -127,12 +128,7 @@ fn zeggs_motion_retargets_onto_mixamo_as_bvh_and_glb() {
 #[test]
 #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn zeggs_motion_animates_a_character_file() {
-    let (Some(zeggs), Some(mixamo)) = (
-        fileio::fixture("zeggs/067_Speech_2_x_1_0_30fps_unifiedgesture.bvh"),
-        fileio::fixture("bvh/bvhpy_mixamo_freebvh.bvh"),
-    ) else {
-        return;
-    };
+    let (zeggs, mixamo) = zeggs_and_mixamo();
     let dir = tempfile::tempdir().unwrap();
     let path = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
     // A rigged character: the Mixamo skeleton with its mannequin.

@@ -77,146 +77,103 @@ const FINGERS: [(&str, [&str; 3]); 5] = [
 ];
 
 /// The rigs whose joint names are built in.
-pub const BUILT_IN: [&str; 6] = ["zeggs", "mixamo", "cmu", "unreal", "smplx", "vrm"];
+pub fn built_in_rigs() -> impl Iterator<Item = &'static str> {
+    RIGS.iter().map(|(name, _)| *name).chain(["vrm"])
+}
 
-/// A built-in rig's names: humanoid bone → joint name (Mixamo's are ZeroEGGS's, behind its
-/// namespace prefix).
+/// How a built-in rig names the humanoid bones. Patterns name a side's bones with `{side}` (left),
+/// `{Side}` (Left), `{S}` (L) or `{s}` (l), and a finger's with `{finger}` and `{k}` (1 to 3).
+struct RigNames {
+    /// hips, spine, chest, upperChest, neck, head.
+    centre: [&'static str; 6],
+    /// The pattern of a limb bone, with `{bone}` for the names in `limbs`.
+    limb: &'static str,
+    /// Shoulder, UpperArm, LowerArm, Hand, UpperLeg, LowerLeg, Foot, Toes.
+    limbs: [&'static str; 8],
+    /// The pattern of a finger bone and the names of thumb, index, middle, ring and little finger,
+    /// for rigs with fingers.
+    fingers: Option<(&'static str, [&'static str; 5])>,
+    /// Further (bone, joint) patterns.
+    extra: &'static [(&'static str, &'static str)],
+}
+
+/// The limb bones of [`RigNames::limbs`], in its order.
+const LIMBS: [&str; 8] = ["Shoulder", "UpperArm", "LowerArm", "Hand", "UpperLeg", "LowerLeg", "Foot", "Toes"];
+
+/// The rigs whose joint names are built in: their names, and how they name the bones (VRM names
+/// them as [`BONES`] does).
+const RIGS: [(&str, RigNames); 5] = [
+    ("zeggs", ZEGGS),
+    // Mixamo's names are ZeroEGGS's behind a `mixamorig:` namespace.
+    ("mixamo", ZEGGS),
+    (
+        "cmu",
+        RigNames {
+            centre: ["Hips", "LowerBack", "Spine", "Spine1", "Neck", "Head"],
+            limbs: ["Shoulder", "Arm", "ForeArm", "Hand", "UpLeg", "Leg", "Foot", "ToeBase"],
+            fingers: None,
+            extra: &[("{side}ThumbProximal", "{S}Thumb")],
+            ..ZEGGS
+        },
+    ),
+    (
+        "unreal",
+        RigNames {
+            centre: ["pelvis", "spine_01", "spine_02", "spine_03", "neck_01", "head"],
+            limb: "{bone}_{s}",
+            limbs: ["clavicle", "upperarm", "lowerarm", "hand", "thigh", "calf", "foot", "ball"],
+            fingers: Some(("{finger}_0{k}_{s}", ["thumb", "index", "middle", "ring", "pinky"])),
+            extra: &[],
+        },
+    ),
+    (
+        "smplx",
+        RigNames {
+            centre: ["pelvis", "spine1", "spine2", "spine3", "neck", "head"],
+            limb: "{side}_{bone}",
+            limbs: ["collar", "shoulder", "elbow", "wrist", "hip", "knee", "ankle", "foot"],
+            fingers: Some(("{side}_{finger}{k}", ["thumb", "index", "middle", "ring", "pinky"])),
+            extra: &[],
+        },
+    ),
+];
+
+const ZEGGS: RigNames = RigNames {
+    centre: ["Hips", "Spine", "Spine1", "Spine2", "Neck", "Head"],
+    limb: "{Side}{bone}",
+    limbs: ["Shoulder", "Arm", "ForeArm", "Hand", "UpLeg", "Leg", "Foot", "ToeBase"],
+    fingers: Some(("{Side}Hand{finger}{k}", ["Thumb", "Index", "Middle", "Ring", "Pinky"])),
+    extra: &[],
+};
+
+/// A built-in rig's names: humanoid bone → joint name.
 fn built_in(rig: &str) -> Vec<(String, String)> {
-    let mut map = Vec::new();
-    let sides = [("left", "Left", "L", "l"), ("right", "Right", "R", "r")];
-    let mut put = |bone: String, joint: String| map.push((bone, joint));
-    match rig {
-        "zeggs" | "mixamo" => {
-            for (bone, joint) in [
-                ("hips", "Hips"),
-                ("spine", "Spine"),
-                ("chest", "Spine1"),
-                ("upperChest", "Spine2"),
-                ("neck", "Neck"),
-                ("head", "Head"),
-            ] {
-                put(bone.into(), joint.into());
-            }
-            for (side, s, _, _) in sides {
-                for (bone, joint) in [
-                    ("Shoulder", "Shoulder"),
-                    ("UpperArm", "Arm"),
-                    ("LowerArm", "ForeArm"),
-                    ("Hand", "Hand"),
-                    ("UpperLeg", "UpLeg"),
-                    ("LowerLeg", "Leg"),
-                    ("Foot", "Foot"),
-                    ("Toes", "ToeBase"),
-                ] {
-                    put(format!("{side}{bone}"), format!("{s}{joint}"));
-                }
-                for ((finger, parts), theirs) in
-                    FINGERS.iter().zip(["Thumb", "Index", "Middle", "Ring", "Pinky"])
-                {
-                    for (k, part) in parts.iter().enumerate() {
-                        put(format!("{side}{finger}{part}"), format!("{s}Hand{theirs}{}", k + 1));
-                    }
+    let Some((_, names)) = RIGS.iter().find(|(name, _)| *name == rig) else {
+        return BONES.iter().map(|b| (b.name.clone(), b.name.clone())).collect();
+    };
+    let centre = ["hips", "spine", "chest", "upperChest", "neck", "head"];
+    let mut map: Vec<(String, String)> =
+        centre.iter().zip(names.centre).map(|(bone, joint)| (bone.to_string(), joint.to_string())).collect();
+    for (side, upper, letter) in [("left", "Left", "L"), ("right", "Right", "R")] {
+        let fill = |pattern: &str| {
+            pattern
+                .replace("{side}", side)
+                .replace("{Side}", upper)
+                .replace("{S}", letter)
+                .replace("{s}", &letter.to_lowercase())
+        };
+        for (bone, joint) in LIMBS.iter().zip(names.limbs) {
+            map.push((format!("{side}{bone}"), fill(&names.limb.replace("{bone}", joint))));
+        }
+        if let Some((pattern, theirs)) = names.fingers {
+            for ((finger, parts), theirs) in FINGERS.iter().zip(theirs) {
+                for (k, part) in parts.iter().enumerate() {
+                    let joint = pattern.replace("{finger}", theirs).replace("{k}", &(k + 1).to_string());
+                    map.push((format!("{side}{finger}{part}"), fill(&joint)));
                 }
             }
         }
-        "cmu" => {
-            for (bone, joint) in [
-                ("hips", "Hips"),
-                ("spine", "LowerBack"),
-                ("chest", "Spine"),
-                ("upperChest", "Spine1"),
-                ("neck", "Neck"),
-                ("head", "Head"),
-            ] {
-                put(bone.into(), joint.into());
-            }
-            for (side, s, l, _) in sides {
-                for (bone, joint) in [
-                    ("Shoulder", "Shoulder"),
-                    ("UpperArm", "Arm"),
-                    ("LowerArm", "ForeArm"),
-                    ("Hand", "Hand"),
-                    ("UpperLeg", "UpLeg"),
-                    ("LowerLeg", "Leg"),
-                    ("Foot", "Foot"),
-                    ("Toes", "ToeBase"),
-                ] {
-                    put(format!("{side}{bone}"), format!("{s}{joint}"));
-                }
-                put(format!("{side}ThumbProximal"), format!("{l}Thumb"));
-            }
-        }
-        "unreal" => {
-            for (bone, joint) in [
-                ("hips", "pelvis"),
-                ("spine", "spine_01"),
-                ("chest", "spine_02"),
-                ("upperChest", "spine_03"),
-                ("neck", "neck_01"),
-                ("head", "head"),
-            ] {
-                put(bone.into(), joint.into());
-            }
-            for (side, _, _, s) in sides {
-                for (bone, joint) in [
-                    ("Shoulder", "clavicle"),
-                    ("UpperArm", "upperarm"),
-                    ("LowerArm", "lowerarm"),
-                    ("Hand", "hand"),
-                    ("UpperLeg", "thigh"),
-                    ("LowerLeg", "calf"),
-                    ("Foot", "foot"),
-                    ("Toes", "ball"),
-                ] {
-                    put(format!("{side}{bone}"), format!("{joint}_{s}"));
-                }
-                for ((finger, parts), theirs) in
-                    FINGERS.iter().zip(["thumb", "index", "middle", "ring", "pinky"])
-                {
-                    for (k, part) in parts.iter().enumerate() {
-                        put(format!("{side}{finger}{part}"), format!("{theirs}_0{}_{s}", k + 1));
-                    }
-                }
-            }
-        }
-        "smplx" => {
-            for (bone, joint) in [
-                ("hips", "pelvis"),
-                ("spine", "spine1"),
-                ("chest", "spine2"),
-                ("upperChest", "spine3"),
-                ("neck", "neck"),
-                ("head", "head"),
-            ] {
-                put(bone.into(), joint.into());
-            }
-            for (side, _, _, _) in sides {
-                for (bone, joint) in [
-                    ("Shoulder", "collar"),
-                    ("UpperArm", "shoulder"),
-                    ("LowerArm", "elbow"),
-                    ("Hand", "wrist"),
-                    ("UpperLeg", "hip"),
-                    ("LowerLeg", "knee"),
-                    ("Foot", "ankle"),
-                    ("Toes", "foot"),
-                ] {
-                    put(format!("{side}{bone}"), format!("{side}_{joint}"));
-                }
-                for ((finger, parts), theirs) in
-                    FINGERS.iter().zip(["thumb", "index", "middle", "ring", "pinky"])
-                {
-                    for (k, part) in parts.iter().enumerate() {
-                        put(format!("{side}{finger}{part}"), format!("{side}_{theirs}{}", k + 1));
-                    }
-                }
-            }
-        }
-        _ => {
-            for bone in BONES.iter() {
-                put(bone.name.clone(), bone.name.clone());
-            }
-        }
+        map.extend(names.extra.iter().map(|(bone, joint)| (fill(bone), fill(joint))));
     }
     map
 }
@@ -238,7 +195,7 @@ impl RigMap {
     /// The built-in rig that names the most of `skeleton`'s joints (at least its hips and four more).
     pub fn detect(skeleton: &Skeleton) -> Result<RigMap, Error> {
         let mut best: Option<RigMap> = None;
-        for rig in BUILT_IN {
+        for rig in built_in_rigs() {
             // Mixamo's names are ZeroEGGS's behind a `mixamorig:` namespace (`mixamorig1:` too).
             let named = |joint: &str, name: &str| match rig {
                 "mixamo" => joint.starts_with("mixamorig") && plain(joint) == name,
@@ -255,7 +212,7 @@ impl RigMap {
             Some(map) if map.count() >= 5 && map.joints[0].is_some() => map.checked(skeleton),
             found => Err(Error::Map(format!(
                 "no built-in rig ({}) names this skeleton's hips and limbs (the best, {}, names {} of its {} joints); give a map",
-                BUILT_IN.join(", "),
+                built_in_rigs().collect::<Vec<_>>().join(", "),
                 found.as_ref().map_or("none", |m| m.source.as_str()),
                 found.as_ref().map_or(0, RigMap::count),
                 skeleton.joints.len()

@@ -117,24 +117,28 @@ fn assert_plays(url: &str) {
     );
 }
 
+/// Serves `files`, checks that the page plays, and inspects a screenshot saved as `name` in the
+/// temporary folder (see [`inspect`]).
+fn serve_and_screenshot(files: ViewFiles, name: &str) -> (f64, usize, usize, usize) {
+    let runtime = tokio::runtime::Runtime::new().unwrap();
+    let addr = runtime.block_on(common::start(files.app()));
+    let url = format!("http://{addr}/");
+    assert_plays(&url);
+    let shot: PathBuf = std::env::temp_dir().join(name);
+    let run = chromium(&url, 2000, &[format!("--screenshot={}", shot.display())]);
+    assert!(shot.is_file(), "no screenshot: {}", String::from_utf8_lossy(&run.stderr));
+    let found = inspect(&shot);
+    let (variance, blue, orange, grey) = found;
+    println!("screenshot: {} (luminance variance {variance:.1}; pixels: {blue} blue, {orange} orange, {grey} grey)", shot.display());
+    found
+}
+
 #[test]
 #[cfg_attr(not(fixtures), ignore = "needs OHGESTURE_FIXTURES")]
 fn the_viewer_draws_both_skeletons_and_plays() {
     let dir = tempfile::tempdir().unwrap();
     let Some(files) = two_motions(dir.path(), 4.0, "happy") else { return };
-    let runtime = tokio::runtime::Runtime::new().unwrap();
-    let addr = runtime.block_on(common::start(files.app()));
-    let url = format!("http://{addr}/");
-    assert_plays(&url);
-
-    let shot: PathBuf = std::env::temp_dir().join("ohgesture-viewer-test.png");
-    let run = chromium(&url, 2000, &[format!("--screenshot={}", shot.display())]);
-    assert!(shot.is_file(), "no screenshot: {}", String::from_utf8_lossy(&run.stderr));
-    let (variance, blue, orange, _) = inspect(&shot);
-    println!(
-        "screenshot: {} (luminance variance {variance:.1}, {blue} blue and {orange} orange pixels)",
-        shot.display()
-    );
+    let (variance, blue, orange, _) = serve_and_screenshot(files, "ohgesture-viewer-test.png");
     assert!(variance > 20.0, "the canvas is blank (variance {variance})");
     // Stick figures alone cover a few hundred pixels each; the mannequins about ten thousand.
     assert!(blue > 3000 && orange > 3000, "both mannequins are drawn: {blue} blue, {orange} orange pixels");
@@ -163,15 +167,7 @@ fn a_users_character_plays_the_motion() {
     let path = dir.path().join("character.glb");
     rig::write_glb(&mixamo, &rig::GlbOptions::default(), &path).unwrap();
     files = files.with_character(&path).unwrap();
-    let runtime = tokio::runtime::Runtime::new().unwrap();
-    let addr = runtime.block_on(common::start(files.app()));
-    let url = format!("http://{addr}/");
-    assert_plays(&url);
-    let shot: PathBuf = std::env::temp_dir().join("ohgesture-viewer-character.png");
-    let run = chromium(&url, 2000, &[format!("--screenshot={}", shot.display())]);
-    assert!(shot.is_file(), "no screenshot: {}", String::from_utf8_lossy(&run.stderr));
-    let (_, blue, orange, grey) = inspect(&shot);
-    println!("screenshot: {} ({blue} blue, {orange} orange, {grey} grey pixels)", shot.display());
+    let (_, blue, orange, grey) = serve_and_screenshot(files, "ohgesture-viewer-character.png");
     assert!(
         grey > 3000 && orange > 3000,
         "the character (grey) and the reference mannequin (orange) are drawn"
