@@ -3,21 +3,43 @@
 
 use crate::Layout;
 use anyhow::Context;
-use eval::extractor::Extractor;
+use eval::extractor::{Extractor, ExtractorConfig};
 use eval::report::{evaluate_dirs, ReportConfig};
 use std::path::Path;
 
 /// The evaluation report of the held-out takes and the emotion accuracy over every emotion rendering.
+/// Both emotion accuracies come from one classifier, on the latent features of the GENEA
+/// autoencoder, both fitted to the corpus's training takes.
 pub struct Figures {
-    /// `reference/` against `generated/` (each held-out take in its own emotion).
+    /// `reference/` against `generated/` (each held-out take in its own emotion); its
+    /// `emotion_accuracy.generated` is the accuracy of the takes in their own emotion.
     pub report: eval::report::Report,
-    /// Fraction of windows of `emotions/*.bvh` (every held-out take in every emotion) that the
-    /// classifier, trained on the corpus's training takes, assigns to the emotion asked for.
+    /// Fraction of windows of `emotions/*.bvh` (every held-out take in all six emotions) that the
+    /// classifier assigns to the emotion asked for.
     pub accuracy: f64,
 }
 
-pub(crate) fn evaluate(out: &Layout, held_out: &[(String, String)]) -> anyhow::Result<Figures> {
-    let extractor = training_extractor(&out.dir("corpus"), held_out)?;
+impl Figures {
+    /// Fraction of the generated windows in the takes' own emotions that the classifier recognises.
+    pub fn own_emotion_accuracy(&self) -> Option<f64> {
+        self.report.emotion_accuracy.map(|a| a.generated)
+    }
+}
+
+/// Evaluates the demo's renders; `extractor` is how the GENEA autoencoder trains, `bar` counts its
+/// epochs.
+pub(crate) fn evaluate(
+    out: &Layout,
+    held_out: &[(String, String)],
+    extractor: &ExtractorConfig,
+    bar: &indicatif::ProgressBar,
+) -> anyhow::Result<Figures> {
+    bar.set_length(extractor.training.epochs as u64);
+    let extractor = training_extractor(&out.dir("corpus"), held_out, extractor, &mut |_, loss| {
+        bar.inc(1);
+        bar.set_message(format!("loss {loss:.4}"));
+    })?;
+    bar.finish_and_clear();
     let config = ReportConfig { audio_dir: Some(out.dir("reference")), ..ReportConfig::default() };
     let report = evaluate_dirs(&out.dir("reference"), &out.dir("generated"), &config, Some(&extractor))?;
     let (mut hits, mut windows) = (0, 0);
@@ -36,7 +58,12 @@ pub(crate) fn evaluate(out: &Layout, held_out: &[(String, String)]) -> anyhow::R
 }
 
 /// The FGD extractor and emotion classifier, fitted to the corpus's training takes.
-fn training_extractor(corpus: &Path, held_out: &[(String, String)]) -> anyhow::Result<Extractor> {
+fn training_extractor(
+    corpus: &Path,
+    held_out: &[(String, String)],
+    config: &ExtractorConfig,
+    on_epoch: &mut dyn FnMut(usize, f64),
+) -> anyhow::Result<Extractor> {
     let mut takes = Vec::new();
     let mut labels = Vec::new();
     for (stem, path) in eval::take::bvh_files(corpus)? {
@@ -48,5 +75,5 @@ fn training_extractor(corpus: &Path, held_out: &[(String, String)]) -> anyhow::R
     }
     let joints = eval::beat::ZEGGS_UPPER_BODY.iter().map(|s| s.to_string()).collect();
     let takes: Vec<_> = takes.iter().collect();
-    Ok(Extractor::train(&takes, &labels, joints, eval::windows::WindowSpec::GENEA_30, 16)?)
+    Ok(Extractor::train_with(&takes, &labels, joints, config, on_epoch)?)
 }

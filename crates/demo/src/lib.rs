@@ -82,6 +82,7 @@ impl Outcome {
             "prepare": { "train_windows": self.prepared.train.windows, "valid_windows": self.prepared.valid.windows },
             "train": { "steps": self.trained.step, "loss": self.trained.loss, "valid_loss": self.trained.valid_loss },
             "emotion_accuracy_all_emotions": self.figures.accuracy,
+            "emotion_accuracy_own_emotion": self.figures.own_emotion_accuracy(),
             "seconds": self.seconds,
         })
     }
@@ -118,7 +119,7 @@ pub fn run(options: &Options, observer: &mut dyn Observer) -> anyhow::Result<Out
     }
 
     observer.stage(5, STAGES[4]);
-    let figures = figures::evaluate(&out, &held_out)?;
+    let figures = figures::evaluate(&out, &held_out, &plan.extractor, &observer.bar("autoencoder epochs"))?;
     let shown = held_out[0].clone();
     render::viewer_page(&out, &shown)?;
     let seconds = started.elapsed().as_secs_f64();

@@ -10,7 +10,8 @@ use std::sync::atomic::AtomicBool;
 /// lively but more jittery).
 pub const SAMPLER: diffusion::Sampler = diffusion::Sampler::Ddim { eta: 0.5 };
 /// Classifier-free guidance γ (OHGesture's x̂0 = γ·G(c) + (1 − γ)·G(c∅)): 2.5 strengthens the emotion
-/// (on seed 0: accuracy 0.65 at γ = 2, 0.83 at 2.5, 0.86 at 3, where the beat gap narrows).
+/// (on seed 0, judged by the PCA classifier the demo used before the autoencoder: accuracy 0.65 at
+/// γ = 2, 0.83 at 2.5, 0.86 at 3, where the beat gap narrows).
 pub const GUIDANCE: f32 = 2.5;
 /// Optimiser steps: a fixed count, so that every machine that finishes them within `--minutes`
 /// trains the same network (training is deterministic whatever the thread count). About 5.7 minutes
@@ -23,6 +24,9 @@ pub(crate) struct Plan {
     pub train: train::TrainConfig,
     pub minutes: Option<f64>,
     pub sampler_steps: usize,
+    /// The FGD extractor and emotion classifier: the GENEA autoencoder (32-d latent, 30-frame
+    /// windows), as the field measures, seeded by the demo's seed.
+    pub extractor: eval::extractor::ExtractorConfig,
 }
 
 impl Plan {
@@ -42,8 +46,10 @@ impl Plan {
         // must learn to follow it (with matching voices it could read the emotion off the prosody).
         let corpus =
             corpus::CorpusConfig { seed: options.seed, independent_voices: true, ..Default::default() };
-        let mut plan =
-            Plan { corpus, train, minutes: Some(options.minutes), sampler_steps: Settings::default().steps };
+        let mut extractor = eval::extractor::ExtractorConfig::default();
+        extractor.training.seed = options.seed;
+        let (minutes, sampler_steps) = (Some(options.minutes), Settings::default().steps);
+        let mut plan = Plan { corpus, train, minutes, sampler_steps, extractor };
         if options.quick {
             plan.shrink();
         }
@@ -58,7 +64,7 @@ impl Plan {
         (net.style_latent, net.audio_latent) = (8, 8);
         (self.train.steps, self.train.batch, self.train.checkpoint_every) = (8, 4, 4);
         (self.train.valid_every, self.train.valid_windows) = (4, 4);
-        (self.minutes, self.sampler_steps) = (None, 4);
+        (self.minutes, self.sampler_steps, self.extractor.training.epochs) = (None, 4, 2);
     }
 
     /// Trains a fresh run in `run/` on `dataset/`, its configuration written as `train.toml`.

@@ -64,7 +64,8 @@ fn print_summary(outcome: &demo::Outcome) {
     let r = &f.report;
     let opt = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.3}"));
     eprintln!("\ndone in {:.0} s. What the model learned (held-out speech):", outcome.seconds);
-    eprintln!("  emotion accuracy, every take in every emotion: {:.3} (chance 0.167)", f.accuracy);
+    eprintln!("  emotion accuracy (chance 0.167), each take rendered in all six emotions: {:.3}", f.accuracy);
+    eprintln!("  emotion accuracy, each take in its own emotion: {}", opt(f.own_emotion_accuracy()));
     eprintln!(
         "  beat consistency: generated {} vs time-shifted speech {} (reference {} vs {})",
         opt(r.bc_generated),
@@ -72,7 +73,11 @@ fn print_summary(outcome: &demo::Outcome) {
         opt(r.bc_reference),
         opt(r.bc_reference_shifted)
     );
-    eprintln!("  FGD (raw space): {}", opt(r.fgd_raw.as_ref().map(|f| f.distance)));
+    eprintln!(
+        "  FGD: {} (GENEA autoencoder features), {} (raw positions)",
+        opt(r.fgd_latent.as_ref().map(|f| f.distance)),
+        opt(r.fgd_raw.as_ref().map(|f| f.distance))
+    );
     eprintln!("files:");
     for (what, path) in [
         ("report", out.dir("report").join("report.html")),

@@ -56,7 +56,15 @@ fn summary_table(html: &mut String, r: &Report) {
     if let Some(a) = r.emotion_accuracy {
         let classifier = r.emotion_classifier.as_deref().unwrap_or("?");
         let note = format!("{classifier} classifier on the latent features, {} windows", a.windows);
-        row(html, &["Emotion accuracy".into(), num(a.reference), num(a.generated), note]);
+        row(
+            html,
+            &[
+                "Emotion accuracy (each take in its own emotion)".into(),
+                num(a.reference),
+                num(a.generated),
+                note,
+            ],
+        );
     }
     let bc_note = format!(
         "σ = {} s, order {}, EMAGE BC (×1, tables print ×10)",
