@@ -46,7 +46,13 @@ impl Character {
         let depth = |n: usize| ancestors(&parents, n).count();
         let mut nodes = in_skin.clone();
         nodes.sort_by_key(|&n| depth(n));
-        let local: Vec<(DQuat, DVec3)> = nodes.iter().map(|&n| trs(&root.nodes[n]).1).collect();
+        let local: Vec<(DQuat, DVec3)> = nodes
+            .iter()
+            .map(|&n| {
+                let (_, rotation, translation) = trs(&root.nodes[n]);
+                (rotation, translation)
+            })
+            .collect();
         let joints = nodes
             .iter()
             .zip(&local)
@@ -119,22 +125,21 @@ fn ancestors(parents: &[Option<usize>], node: usize) -> impl Iterator<Item = usi
     std::iter::successors(parents[node], |&p| parents[p]).take(parents.len())
 }
 
-/// A node's scale, and its rotation and translation.
-fn trs(node: &json::Node) -> (DVec3, (DQuat, DVec3)) {
+/// A node's scale, rotation and translation.
+fn trs(node: &json::Node) -> (DVec3, DQuat, DVec3) {
     if let Some(m) = node.matrix {
-        let (s, r, t) = DMat4::from_cols_array(&m.map(f64::from)).to_scale_rotation_translation();
-        return (s, (r, t));
+        return DMat4::from_cols_array(&m.map(f64::from)).to_scale_rotation_translation();
     }
     let t = node.translation.map_or(DVec3::ZERO, |t| DVec3::from_array(t.map(f64::from)));
     let r = node.rotation.map_or(DQuat::IDENTITY, |q| DQuat::from_array(q.0.map(f64::from)).normalize());
     let s = node.scale.map_or(DVec3::ONE, |s| DVec3::from_array(s.map(f64::from)));
-    (s, (r, t))
+    (s, r, t)
 }
 
 /// A node's world matrix in the default pose.
 fn world_matrix(root: &json::Root, parents: &[Option<usize>], node: usize) -> DMat4 {
     let local = |n: usize| {
-        let (s, (r, t)) = trs(&root.nodes[n]);
+        let (s, r, t) = trs(&root.nodes[n]);
         DMat4::from_scale_rotation_translation(s, r, t)
     };
     ancestors(parents, node).fold(local(node), |m, a| local(a) * m)

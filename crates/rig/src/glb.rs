@@ -200,7 +200,7 @@ impl Builder {
         let normals = self.floats(&flat(&mesh.normals), Vec3, vertex, false);
         let weights = self.floats(&mesh.weights.concat(), Vec4, vertex, false);
         let joints = self.accessor(
-            &u16_bytes(&mesh.joints.concat()),
+            &le_bytes(&mesh.joints.concat(), u16::to_le_bytes),
             mesh.joints.len(),
             json::accessor::ComponentType::U16,
             Vec4,
@@ -208,7 +208,7 @@ impl Builder {
             None,
         );
         let indices = self.accessor(
-            &u32_bytes(&mesh.indices),
+            &le_bytes(&mesh.indices, u32::to_le_bytes),
             mesh.indices.len(),
             json::accessor::ComponentType::U32,
             json::accessor::Type::Scalar,
@@ -262,7 +262,7 @@ impl Builder {
             (lo, hi)
         });
         self.accessor(
-            &f32_bytes(values),
+            &le_bytes(values, f32::to_le_bytes),
             values.len() / width,
             json::accessor::ComponentType::F32,
             ty,
@@ -471,14 +471,7 @@ fn quat_xyzw(q: DQuat) -> [f32; 4] {
     q.normalize().as_quat().to_array()
 }
 
-fn f32_bytes(values: &[f32]) -> Vec<u8> {
-    values.iter().flat_map(|v| v.to_le_bytes()).collect()
-}
-
-fn u16_bytes(values: &[u16]) -> Vec<u8> {
-    values.iter().flat_map(|v| v.to_le_bytes()).collect()
-}
-
-fn u32_bytes(values: &[u32]) -> Vec<u8> {
-    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+/// `values` as little-endian bytes (glTF's byte order), by `to_le` (`f32::to_le_bytes`, …).
+fn le_bytes<T: Copy, const N: usize>(values: &[T], to_le: fn(T) -> [u8; N]) -> Vec<u8> {
+    values.iter().flat_map(|&v| to_le(v)).collect()
 }

@@ -41,5 +41,7 @@ pub enum Error {
     #[error("{0}")]
     Map(String),
     #[error(transparent)]
+    Bvh(#[from] motion::BvhError),
+    #[error(transparent)]
     File(#[from] fileio::Error),
 }

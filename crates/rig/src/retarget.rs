@@ -37,9 +37,7 @@ pub fn retarget(
     let hips = target_map.joints[0].ok_or_else(|| Error::Map("the target has no hips".into()))?;
     let rest = Rest::of_bvh(target, hips);
     let (pose, report) = solve(source, source_map, &rest, target_map)?;
-    let bvh =
-        Bvh::from_local_pose(target, &pose, source.frame_time_s).map_err(|e| Error::Map(e.to_string()))?;
-    Ok((bvh, report))
+    Ok((Bvh::from_local_pose(target, &pose, source.frame_time_s)?, report))
 }
 
 /// A skeleton to retarget onto, in its rest pose (the pose its mesh was bound in): joints listed

@@ -19,8 +19,8 @@ pub struct ViewFiles {
     pub audio: Option<(Vec<u8>, &'static str)>,
     /// The emotion label shown.
     pub emotion: Option<String>,
-    /// A user's character (the bytes of a `.glb` with a skinned humanoid) that plays the motion in
-    /// place of the mannequin (the compared motion keeps the mannequin).
+    /// The motion retargeted onto a user's character (a `.glb`, see [`ViewFiles::with_character`]),
+    /// shown in place of the mannequin (the compared motion keeps the mannequin).
     pub character: Option<Vec<u8>>,
 }
 
@@ -59,26 +59,19 @@ impl ViewFiles {
         Ok(Self { motion, compare, audio, emotion, character: None })
     }
 
-    /// Plays the motion on the character in the `.glb` at `path`, checking now that it retargets.
+    /// Plays the motion on the character in the `.glb` at `path` (a skinned humanoid), retargeted now.
     pub fn with_character(self, path: &Path) -> Result<Self, ViewError> {
-        let bytes = std::fs::read(path)
-            .map_err(|source| ViewError::Read { path: path.display().to_string(), source })?;
-        let files = Self { character: Some(bytes), ..self };
-        files
-            .on_character()
-            .map_err(|source| ViewError::Character { path: path.display().to_string(), source })?;
-        Ok(files)
-    }
-
-    /// The motion retargeted onto the character (`None` without one).
-    fn on_character(&self) -> Result<Option<Vec<u8>>, rig::Error> {
-        let Some(bytes) = &self.character else { return Ok(None) };
-        let motion = Bvh::parse(&self.motion, "motion.bvh", ReadOptions::default())
-            .map_err(|e| rig::Error::Map(e.to_string()))?;
-        let character = rig::Character::parse(bytes, "the character")?;
-        let (source_map, map) =
-            (rig::RigMap::detect(&motion.skeleton)?, rig::RigMap::detect(character.skeleton())?);
-        Ok(Some(character.animate(&motion, &source_map, &map)?.0))
+        let at = || path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|source| ViewError::Read { path: at(), source })?;
+        let animated = || -> Result<Vec<u8>, rig::Error> {
+            let motion = Bvh::parse(&self.motion, "motion.bvh", ReadOptions::default())?;
+            let character = rig::Character::parse(&bytes, &at())?;
+            let (source_map, map) =
+                (rig::RigMap::detect(&motion.skeleton)?, rig::RigMap::detect(character.skeleton())?);
+            Ok(character.animate(&motion, &source_map, &map)?.0)
+        };
+        let character = Some(animated().map_err(|source| ViewError::Character { path: at(), source })?);
+        Ok(Self { character, ..self })
     }
 
     /// The viewer page, its configuration and the files, with the default head timeout.
@@ -126,14 +119,7 @@ impl ViewFiles {
                 Vec::new()
             })
         };
-        let motion = match self.on_character() {
-            Ok(Some(bytes)) => bytes,
-            Ok(None) => glb(Some(&self.motion)),
-            Err(e) => {
-                tracing::warn!("the character does not play the motion: {e}");
-                glb(Some(&self.motion))
-            }
-        };
+        let motion = self.character.clone().unwrap_or_else(|| glb(Some(&self.motion)));
         [motion, glb(self.compare.as_ref())]
     }
 }
