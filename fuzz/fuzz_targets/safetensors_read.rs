@@ -11,5 +11,5 @@ fuzz_target!(|data: &[u8]| {
         }
     }
     let _ = model::Checkpoint::load(&path, None);
-    let _ = audio::wavlm::TensorMap::from_safetensors(&path);
+    let _ = audio::wavlm::TensorMap::from_safetensors(&path, audio::wavlm::NAMING);
 });

@@ -27,14 +27,19 @@ fuzz_target!(|data: &[u8]| {
     let _ = tcp.shutdown(Shutdown::Write);
     let mut answer = Vec::new();
     if let Err(e) = tcp.read_to_end(&mut answer) {
-        assert!(e.kind() != std::io::ErrorKind::WouldBlock && e.kind() != std::io::ErrorKind::TimedOut, "no answer in 8 s");
+        assert!(
+            e.kind() != std::io::ErrorKind::WouldBlock && e.kind() != std::io::ErrorKind::TimedOut,
+            "no answer in 8 s"
+        );
     }
     if answer.is_empty() {
         return; // hyper closed a connection that was not HTTP
     }
     let line = answer.split(|&b| b == b'\r').next().unwrap_or_default();
     // hyper answers an HTTP/1.0 request in HTTP/1.0.
-    let status = std::str::from_utf8(line).ok().and_then(|l| l.strip_prefix("HTTP/1.1 ").or(l.strip_prefix("HTTP/1.0 ")));
+    let status = std::str::from_utf8(line)
+        .ok()
+        .and_then(|l| l.strip_prefix("HTTP/1.1 ").or(l.strip_prefix("HTTP/1.0 ")));
     let code: u16 = status.and_then(|s| s.get(..3)).and_then(|c| c.parse().ok()).expect("a status line");
     assert!(ALLOWED.contains(&code), "answered {}", String::from_utf8_lossy(line));
 });
@@ -52,7 +57,8 @@ fn start() -> SocketAddr {
     let mut config = ModelConfig::published(Variant::Dsg);
     (config.audio.encoder, config.audio.dim) = ("acoustic".into(), audio::acoustic::ACOUSTIC_DIM);
     let n = &mut config.network;
-    (n.latent, n.layers, n.heads, n.ff, n.local_heads, n.style_latent, n.audio_latent) = (32, 1, 2, 64, 2, 8, 8);
+    (n.latent, n.layers, n.heads, n.ff, n.local_heads, n.style_latent, n.audio_latent) =
+        (32, 1, 2, 64, 2, 8, 8);
     let tensors = Weights::init(config.clone(), 7).to_tensors();
     Checkpoint { config, tensors, source: folder.clone(), stats: None }.save_folder(&folder).unwrap();
     let stats = motion::stats::Stats::new(vec![0.0; 1141], vec![1.0; 1141]).unwrap();
@@ -68,7 +74,13 @@ fn start() -> SocketAddr {
         stream_timeout: Duration::from_secs(5),
         head_timeout: Duration::from_secs(1),
     };
-    let service = Service { generator: Arc::new(generator), vectors: None, queue: Queue::new(2, 1, 1), limits };
+    let service = Service {
+        generator: Arc::new(generator),
+        vectors: None,
+        asr: None,
+        queue: Queue::new(2, 1, 1),
+        limits,
+    };
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || {
         let runtime = tokio::runtime::Runtime::new().unwrap();

@@ -5,6 +5,8 @@
 //! * [`spectral`]: librosa-exact STFT, Slaney mel filterbank, `power_to_db` and MFCC (f64).
 //! * [`onset`]: librosa's `onset_strength` and `onset_detect` (for beat-consistency metrics).
 //! * [`acoustic`]: cheap per-frame features (log-mel, MFCC, energy, pitch, onsets) for live use.
+//! * [`layers`] and [`tensors`]: dense layers on the shared CPU kernels and named f32 tensors from
+//!   safetensors, for WavLM and Whisper.
 //! * [`wavlm`]: WavLM-Large in plain Rust on the shared CPU kernels, with the peers' windowing.
 
 pub mod acoustic;
@@ -12,11 +14,13 @@ mod decode;
 mod decode_symphonia;
 mod decoded;
 mod error;
+pub mod layers;
 pub mod loudness;
 mod mat;
 pub mod onset;
 mod resample;
 pub mod spectral;
+pub mod tensors;
 pub mod wavlm;
 
 pub use decode::{decode, load, LoadOptions, Waveform};

@@ -101,7 +101,7 @@ fn a_missing_or_misshapen_tensor_is_a_clear_error() {
         intermediate_size: 128,
         ..WavLmConfig::large()
     };
-    let mut t = audio::wavlm::TensorMap::from_safetensors(&weights).unwrap();
+    let mut t = audio::wavlm::TensorMap::from_safetensors(&weights, audio::wavlm::NAMING).unwrap();
     let err = WavLm::from_tensors(cfg, &mut t).unwrap_err().to_string();
     assert!(err.contains("missing tensor encoder.layers.2."), "{err}");
 }

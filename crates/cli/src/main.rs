@@ -38,6 +38,8 @@ enum Command {
     Text(cmd::text::Command),
     /// Speech features in, a BVH of the same length out: the main job.
     Generate(cmd::generate::GenerateArgs),
+    /// Speech to words with times (Whisper): JSON, TextGrid or TSV for `--transcript` and `prepare`.
+    Transcribe(cmd::transcribe::TranscribeArgs),
     /// Run the denoiser once on an .npz of inputs (x, t, seed, style, audio[, text]).
     Denoise(cmd::model::DenoiseArgs),
     /// A BVH as binary glTF (.glb): skeleton, animation and a skinned mannequin, for Unity, Unreal, Blender.
@@ -72,6 +74,7 @@ fn main() -> ExitCode {
         Command::Audio(c) => cmd::audio::run(c),
         Command::Text(c) => cmd::text::run(c),
         Command::Generate(a) => cmd::generate::run(a),
+        Command::Transcribe(a) => cmd::transcribe::run(a),
         Command::Denoise(a) => cmd::model::denoise(a),
         Command::Convert(a) => cmd::model::convert(a),
         Command::Export(a) => cmd::export::run(a),
@@ -145,4 +148,15 @@ fn init_logging(verbose: u8, quiet: bool) {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(level));
     tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).init();
+}
+
+#[cfg(test)]
+mod tests {
+    /// clap's own checks of every subcommand (names used twice, conflicting defaults), which otherwise
+    /// fire only when the subcommand is run.
+    #[test]
+    fn the_command_line_is_consistent() {
+        use clap::CommandFactory;
+        super::Cli::command().debug_assert();
+    }
 }

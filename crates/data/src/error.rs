@@ -27,6 +27,8 @@ pub enum Error {
     AudioEncode { path: PathBuf, source: audio::Error },
     #[error(transparent)]
     Text(#[from] text::Error),
+    #[error("{}: transcribing: {message}", path.display())]
+    Transcribe { path: PathBuf, message: String },
     #[error("{}: the transcript has no word times; align it first (e.g. Montreal Forced Aligner)", path.display())]
     Untimed { path: PathBuf },
     #[error("{}:{line}: {message}", path.display())]

@@ -23,6 +23,7 @@ pub mod shards;
 pub mod styles;
 pub mod take;
 pub mod testkit;
+pub mod transcripts;
 
 pub use dataset::{Dataset, Window};
 pub use error::{Error, Result};
@@ -32,3 +33,4 @@ pub use mapped::MappedF32;
 pub use prepare::{prepare, PrepareOptions, Report};
 pub use styles::StyleMap;
 pub use take::{AudioEncoder, FeatureOptions, TextVectors};
+pub use transcripts::Transcriber;

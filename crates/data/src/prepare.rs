@@ -19,6 +19,7 @@ use crate::manifest::{window_count, AudioInfo, Clip, ClipInputs, Manifest, Split
 use crate::shards::{shard_path, training_stats, write_split};
 use crate::styles::StyleMap;
 use crate::take::{compute, AudioEncoder, FeatureOptions};
+use crate::transcripts::{self, Transcriber};
 use crate::Dataset;
 use motion::features::layout::DIMS;
 use motion::stats::STATS_FILE;
@@ -46,6 +47,9 @@ pub struct PrepareOptions {
     pub jobs: Option<usize>,
     /// Draw a progress bar on stderr.
     pub progress: bool,
+    /// Makes the transcripts of takes that have none (with word vectors only; see
+    /// [`crate::transcripts`]).
+    pub transcriber: Option<std::sync::Arc<dyn Transcriber>>,
 }
 
 impl PrepareOptions {
@@ -68,6 +72,7 @@ impl PrepareOptions {
             seed_frames: 8,
             jobs: None,
             progress: false,
+            transcriber: None,
         }
     }
 }
@@ -81,6 +86,8 @@ pub struct Report {
     pub skipped: Vec<Skipped>,
     /// Used takes without a transcript (their text is zeros); 0 without word vectors.
     pub without_transcript: usize,
+    /// Takes transcribed by this run (`transcriber`); those transcribed before are reused.
+    pub transcribed: usize,
     pub audio: AudioInfo,
     pub text_dim: Option<usize>,
     pub train: SplitInfo,
@@ -112,6 +119,9 @@ impl std::fmt::Display for Report {
         for s in [("train", &self.train), ("valid", &self.valid)] {
             writeln!(f, "  {}: {} clips, {} frames, {} windows", s.0, s.1.clips, s.1.frames, s.1.windows)?;
         }
+        if self.transcribed > 0 {
+            writeln!(f, "  {} takes transcribed into {}", self.transcribed, transcripts::TRANSCRIPTS_DIR)?;
+        }
         for s in &self.skipped {
             writeln!(f, "  skipped {}: {}", s.take, s.reason)?;
         }
@@ -131,13 +141,21 @@ pub fn prepare(options: &PrepareOptions) -> Result<Report> {
     let started = Instant::now();
     check_options(options)?;
     let flags = validation_flags(options)?;
-    let corpus = scan(&options.zeggs, &options.styles, &flags, &options.output)?;
+    let mut corpus = scan(&options.zeggs, &options.styles, &flags, &options.output)?;
     if corpus.takes.is_empty() {
         return Err(no_takes(&options.zeggs, &corpus));
     }
     std::fs::create_dir_all(&options.output).map_err(crate::error::io_at(&options.output))?;
+    let transcribed = match (&options.transcriber, &options.features.vectors) {
+        (Some(t), Some(_)) => transcripts::fill(&mut corpus.takes, &options.output, t.as_ref())?,
+        _ => 0,
+    };
     let cache = TakeCache::new(&options.output)?;
-    remove_leftovers(&[options.output.as_path(), cache.dir()]);
+    remove_leftovers(&[
+        options.output.as_path(),
+        cache.dir(),
+        &options.output.join(transcripts::TRANSCRIPTS_DIR),
+    ]);
     let features_started = Instant::now();
     let prepared = run_takes(&corpus.takes, &cache, options)?;
     let feature_seconds = features_started.elapsed().as_secs_f64();
@@ -166,6 +184,7 @@ pub fn prepare(options: &PrepareOptions) -> Result<Report> {
         } else {
             0
         },
+        transcribed,
         audio: manifest.audio.clone(),
         text_dim: manifest.text_dim,
         train: manifest.train.clone(),

@@ -2,7 +2,8 @@
 //! handlers (the routes are in `routes.rs`).
 //!
 //! Generate fields: `audio` (WAV/FLAC file, required), `transcript` (a timed transcript file, for text
-//! models on a server with `--vectors`), `emotion`, `intensity`, `sampler` (ddim|ddpm), `steps`, `eta`,
+//! models on a server with `--vectors`; without one, a server with a Whisper model transcribes the
+//! audio, and the answer's `x-ohgesture-text` header says which: `transcript`, `asr` or `none`), `emotion`, `intensity`, `sampler` (ddim|ddpm), `steps`, `eta`,
 //! `guidance`, `seed`, `format` (bvh|json), `fps` (of the answer, 60), `smooth` (true|false).
 //!
 //! Time limits ([`Limits`]): the body must arrive within `body_timeout` (408), and the whole request,
@@ -66,6 +67,8 @@ impl Default for Limits {
 pub struct Service {
     pub generator: Arc<Generator>,
     pub vectors: Option<Arc<text::Vectors>>,
+    /// Transcribes speech sent without a transcript (text-conditioned checkpoints, with `vectors`).
+    pub asr: Option<Arc<asr::Asr>>,
     pub queue: Queue,
     pub limits: Limits,
 }
@@ -86,6 +89,8 @@ pub(crate) async fn health(State(app): State<Arc<Service>>) -> Json<serde_json::
         "fps": config.fps,
         "emotions": config.emotions,
         "text": app.vectors.is_some() && config.variant.has_text(),
+        "asr": app.asr.as_ref().filter(|_| app.vectors.is_some() && config.variant.has_text())
+            .map(|a| a.recogniser.path.file_name().map(|n| n.to_string_lossy().into_owned())),
         "queue": { "depth": app.queue.depth(), "capacity": app.queue.capacity() },
     }))
 }
@@ -150,9 +155,12 @@ fn run_job(app: &Service, form: Form, deadline: Instant) -> Result<Response, Api
     let samples = decode_speech(&form.audio, app.limits.max_seconds)?;
     let generator = &app.generator;
     let speech = generator.encode_speech(&samples).map_err(ApiError::from_generate)?;
-    let text = match &form.transcript {
-        Some(bytes) => Some(align_transcript(app, bytes, speech.frames)?),
-        None => None,
+    let (text, source) = match (&form.transcript, &app.asr, &app.vectors) {
+        (Some(bytes), _, _) => (Some(align_transcript(app, bytes, speech.frames)?), "transcript"),
+        (None, Some(asr), Some(vectors)) if generator.config().variant.has_text() => {
+            (Some(transcribe(app, asr, vectors, &samples, speech.frames)?), "asr")
+        }
+        _ => (None, "none"),
     };
     let mut settings = form.sampling.settings(app.limits.max_steps)?;
     settings.deadline = Some(deadline);
@@ -160,13 +168,30 @@ fn run_job(app: &Service, form: Form, deadline: Instant) -> Result<Response, Api
         generator.generate(&speech, text.as_deref(), &settings, |_| {}).map_err(ApiError::from_generate)?;
     let output = OutputOptions { fps: form.fps, smooth: form.smooth, ..OutputOptions::default() };
     let bvh = generator.to_bvh(&generated.normalised, &output).map_err(ApiError::from_generate)?;
-    tracing::info!("generated {} frames in {:.2} s", bvh.frames(), generated.sampling_s);
-    Ok(match form.format {
+    tracing::info!("generated {} frames in {:.2} s (text: {source})", bvh.frames(), generated.sampling_s);
+    let mut response = match form.format {
         Format::Bvh => {
             ([(header::CONTENT_TYPE, "text/plain; charset=utf-8")], bvh.to_string()).into_response()
         }
         Format::Json => Json(motion_json::motion(&bvh)).into_response(),
-    })
+    };
+    response.headers_mut().insert("x-ohgesture-text", header::HeaderValue::from_static(source));
+    Ok(response)
+}
+
+/// The words of the speech itself, as word vectors on `frames` frames.
+fn transcribe(
+    app: &Service,
+    asr: &asr::Asr,
+    vectors: &text::Vectors,
+    samples: &[f32],
+    frames: usize,
+) -> Result<Vec<f32>, ApiError> {
+    let t = asr
+        .transcribe(samples, &mut |_| {})
+        .map_err(|e| ApiError::internal(format!("transcribing the audio: {e}")))?;
+    tracing::info!("no transcript sent: {} words transcribed ({})", t.words().len(), t.language);
+    app.generator.align_words(&t.transcript(), vectors, frames).map_err(ApiError::from_generate)
 }
 
 /// 16 kHz mono samples of an uploaded file (through a private temporary file: the audio crate reads

@@ -23,7 +23,7 @@ mod words;
 pub use align::{align, AlignOptions, Aligned, Lookup, Oov};
 pub use decode::decode;
 pub use error::{Error, ParseError, Result};
-pub use formats::{parse_transcript, read_transcript, textgrid, Format, ReadOptions};
+pub use formats::{parse_transcript, read_transcript, textgrid, write, Format, ReadOptions};
 pub use normalise::normalise;
 pub use vectors::{CachePolicy, VectorFormat, Vectors};
 pub use words::{spread, Transcript, Word};

@@ -1,6 +1,6 @@
 //! WavLM self-attention with the gated relative position bias (HF `WavLMAttention`).
 
-use super::ops::{sigmoid, softmax, Linear, Mat};
+use crate::layers::{sigmoid, softmax, Linear, Mat};
 use kernels::matmul;
 use rayon::prelude::*;
 

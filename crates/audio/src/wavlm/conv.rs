@@ -2,7 +2,7 @@
 //! and the grouped, weight-normalised positional convolution. Both run as matrix products on
 //! time-major activations: the rows a frame reads are contiguous, so im2col needs no copy.
 
-use super::ops::{gelu, LayerNorm, Mat, Weight};
+use crate::layers::{gelu, LayerNorm, Mat, Weight};
 use kernels::{product, MatMut, Ops};
 
 /// Conv1d (no padding) + LayerNorm over channels + GELU (HF `WavLMLayerNormConvLayer`).

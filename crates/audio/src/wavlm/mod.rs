@@ -16,13 +16,15 @@ mod conv;
 pub mod encode;
 mod keys;
 mod model;
-mod ops;
-mod weights;
 
+pub use crate::tensors::{RandomTensors, Tensor, TensorMap, TensorSource};
 pub use config::WavLmConfig;
 pub use keys::canonical_name;
 pub use model::{WavLm, WavLmOutput};
-pub use weights::{RandomTensors, Tensor, TensorMap, TensorSource};
+
+/// WavLM checkpoints' names: Hugging Face's, or unilm's turned into them.
+pub const NAMING: crate::tensors::Naming =
+    crate::tensors::Naming { network: "WavLM", canonical: canonical_name };
 
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
@@ -83,7 +85,7 @@ impl WavLm {
             });
         }
         let config = files.load_config()?;
-        let mut tensors = TensorMap::from_safetensors(&files.weights)?;
+        let mut tensors = TensorMap::from_safetensors(&files.weights, NAMING)?;
         tracing::info!(
             "WavLM: {} layers, hidden {}, from {}",
             config.num_hidden_layers,

@@ -3,8 +3,8 @@
 use super::attention::{position_buckets, Attention};
 use super::config::WavLmConfig;
 use super::conv::{permute_conv_weight, ConvLayer, PosConv};
-use super::ops::{gelu, LayerNorm, Linear, Mat, Weight};
-use super::weights::{RandomTensors, TensorSource};
+use crate::layers::{gelu, LayerNorm, Linear, Mat, Weight};
+use crate::tensors::{RandomTensors, TensorSource};
 use crate::{Error, Result};
 
 /// One pre-LN transformer layer.

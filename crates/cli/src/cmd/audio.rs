@@ -176,7 +176,7 @@ pub(crate) fn load_wavlm(weights: &Path, config: Option<&Path>) -> anyhow::Resul
     };
     let named =
         pt.tensors.into_iter().map(|(k, t)| (k, audio::wavlm::Tensor { shape: t.shape, data: t.data }));
-    let mut tensors = TensorMap::from_named(&files.weights, named)?;
+    let mut tensors = TensorMap::from_named(&files.weights, named, audio::wavlm::NAMING)?;
     Ok(WavLm::from_tensors(cfg, &mut tensors)?)
 }
 

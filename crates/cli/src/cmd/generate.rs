@@ -47,6 +47,8 @@ pub struct GenerateArgs {
     /// Word vectors per frame made elsewhere, (frames × 300) .npy; silence where absent.
     #[arg(long)]
     text_features: Option<PathBuf>,
+    #[command(flatten)]
+    asr: super::transcribe::AsrArgs,
     /// Emotion: a name (happy, sad, neutral, old, angry, relaxed) or a mix such as happy=0.7,sad=0.3.
     #[arg(long, default_value_t = Settings::default().emotion)]
     emotion: String,
@@ -99,14 +101,8 @@ pub struct GenerateArgs {
 pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     let started = Instant::now();
     let generator = args.checkpoint.load(args.audio.is_some())?;
-    let speech = speech_features(&args, &generator)?;
-    let text = match (&args.text_features, &args.transcript, &args.vectors) {
-        (Some(path), _, _) => Some(text_frames(path, speech.frames, generator.config().text.dim)?),
-        (None, Some(transcript), Some(vectors)) => {
-            Some(align_transcript(&generator, transcript, vectors, speech.frames)?)
-        }
-        _ => None,
-    };
+    let (speech, samples) = speech_features(&args, &generator)?;
+    let (text, text_source) = text_input(&args, &generator, samples.as_deref(), speech.frames)?;
     let settings = settings(&args)?;
     let config = generator.config();
     let stride = config.network.frames - config.network.seed_frames;
@@ -130,7 +126,7 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
             "model_frames": generated.frames, "steps": generated.steps,
             "sampler": format!("{:?}", settings.sampler), "guidance": settings.guidance, "seed": settings.seed,
             "sampling_s": generated.sampling_s, "wall_s": started.elapsed().as_secs_f64(),
-            "real_time_factor": generated.sampling_s / seconds,
+            "real_time_factor": generated.sampling_s / seconds, "text": text_source,
         });
         println!("{summary}");
     }
@@ -138,19 +134,66 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
 }
 
 /// Audio features at the model's rate: read from --audio-features, or encoded from --audio with the
-/// encoder the checkpoint names.
-fn speech_features(args: &GenerateArgs, generator: &Generator) -> anyhow::Result<Speech> {
+/// encoder the checkpoint names (then also the 16 kHz samples).
+fn speech_features(args: &GenerateArgs, generator: &Generator) -> anyhow::Result<(Speech, Option<Vec<f32>>)> {
     let (Some(path), None) = (&args.audio, &args.audio_features) else {
         let path = args.audio_features.as_deref().expect("clap requires --audio or --audio-features");
         let array = read_frames(path, "--audio-features")?;
-        return Ok(Speech { frames: array.rows(), dim: array.row_len(), data: array.data });
+        return Ok((Speech { frames: array.rows(), dim: array.row_len(), data: array.data }, None));
     };
     let mut options = audio::LoadOptions::default();
     if args.loudness {
         options = options.with_loudness();
     }
     let wave = audio::load(path, &options).with_context(|| format!("reading {}", path.display()))?;
-    generator.encode_speech(&wave.samples).with_context(|| format!("{}", path.display()))
+    let speech = generator.encode_speech(&wave.samples).with_context(|| format!("{}", path.display()))?;
+    Ok((speech, Some(wave.samples)))
+}
+
+/// The word vectors per frame, and where they came from (for `--json`): --text-features, --transcript,
+/// or, for a text-conditioned checkpoint given neither, the speech transcribed with --asr-model.
+fn text_input(
+    args: &GenerateArgs,
+    generator: &Generator,
+    samples: Option<&[f32]>,
+    frames: usize,
+) -> anyhow::Result<(Option<Vec<f32>>, serde_json::Value)> {
+    use serde_json::json;
+    if let Some(path) = &args.text_features {
+        return Ok((
+            Some(text_frames(path, frames, generator.config().text.dim)?),
+            json!({"source": "text-features"}),
+        ));
+    }
+    if let (Some(transcript), Some(vectors)) = (&args.transcript, &args.vectors) {
+        let text = align_transcript(generator, transcript, vectors, frames)?;
+        return Ok((Some(text), json!({"source": "transcript", "path": transcript})));
+    }
+    if !generator.config().variant.has_text() {
+        return Ok((None, json!({"source": "none"})));
+    }
+    let Some(asr) = args.asr.load()? else {
+        tracing::warn!("this checkpoint reads text, but no transcript was given: its text input is silence (give --transcript, or --asr-model to transcribe the speech)");
+        return Ok((None, json!({"source": "silence"})));
+    };
+    let (Some(samples), Some(vectors)) = (samples, &args.vectors) else {
+        bail!(
+            "--asr-model transcribes --audio into words, and words need --vectors to become the text input"
+        );
+    };
+    let audio = args.audio.as_deref().expect("samples come from --audio");
+    tracing::info!("no transcript given: transcribing {} for the text input", audio.display());
+    let transcription = super::transcribe::transcribe(&asr, samples, audio)?;
+    let transcript = transcription.transcript();
+    let vectors = text::Vectors::open(vectors, &text::CachePolicy::Beside)?;
+    let text = generator
+        .align_words(&transcript, &vectors, frames)
+        .with_context(|| format!("{}", audio.display()))?;
+    let source = json!({
+        "source": "asr", "model": asr.recogniser.path, "language": transcription.language,
+        "words": transcript.words.len(), "text": transcription.text(),
+    });
+    Ok((Some(text), source))
 }
 
 /// The transcript's word vectors on the motion frames.

@@ -14,3 +14,4 @@ pub mod retarget;
 pub mod serve;
 pub mod text;
 pub mod train;
+pub mod transcribe;

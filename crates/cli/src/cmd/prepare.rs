@@ -11,7 +11,8 @@ use std::path::PathBuf;
     after_help = "Takes are NNN_Style_k[_mirror]_x_r.bvh with the .wav beside them (searched recursively);
 the style must be Happy, Sad, Neutral, Old, Angry or Relaxed, or be mapped with --styles; other takes
 are listed and skipped. info.csv in the folder (or --info) flags the validation takes. Transcripts
-with the take's name (.TextGrid, .words.tsv, .csv, .json, ...) give the text with --vectors.
+with the take's name (.TextGrid, .words.tsv, .csv, .json, ...) give the text with --vectors; with
+--asr-model, takes without one are transcribed into the dataset's transcripts/ folder (once).
 Per-take features are cached in the dataset's cache/ folder: a second run recomputes only the takes
 whose files or options changed.
 
@@ -33,6 +34,8 @@ pub struct PrepareArgs {
     /// Word vectors (fastText .vec/.bin, word2vec, GloVe) for the transcripts beside the takes.
     #[arg(long)]
     vectors: Option<PathBuf>,
+    #[command(flatten)]
+    asr: super::transcribe::AsrArgs,
     /// Other styles as emotions, e.g. `Speech=Neutral,Tired=Sad`.
     #[arg(long, default_value = "")]
     styles: String,
@@ -81,6 +84,11 @@ pub fn run(args: PrepareArgs) -> anyhow::Result<()> {
     (options.window, options.stride, options.seed_frames) = (args.window, args.stride, args.seed_frames);
     options.jobs = args.jobs;
     options.progress = !args.json;
+    if options.features.vectors.is_some() {
+        let transcriber = args.asr.load()?.map(super::transcribe::DatasetTranscriber);
+        options.transcriber =
+            transcriber.map(|t| std::sync::Arc::new(t) as std::sync::Arc<dyn data::Transcriber>);
+    }
     let report = data::prepare(&options)?;
     if args.json {
         println!("{}", serde_json::to_string(&report)?);

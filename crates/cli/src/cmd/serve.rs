@@ -59,6 +59,8 @@ pub struct ServeArgs {
     /// Word vectors for uploaded transcripts (text-conditioned checkpoints).
     #[arg(long)]
     vectors: Option<PathBuf>,
+    #[command(flatten)]
+    asr: super::transcribe::AsrArgs,
     /// Where to listen; port 0 picks a free port.
     #[arg(long, default_value = "127.0.0.1:8080")]
     addr: SocketAddr,
@@ -140,9 +142,14 @@ pub fn serve(args: ServeArgs) -> anyhow::Result<()> {
         )),
         None => None,
     };
+    let asr = match (&vectors, generator.config().variant.has_text()) {
+        (Some(_), true) => args.asr.load()?.map(Arc::new),
+        _ => None,
+    };
     let service = Service {
         generator: Arc::new(generator),
         vectors,
+        asr,
         queue: serve::queue::Queue::new(args.queue, args.workers, args.retry_after_s),
         limits,
     };

@@ -90,8 +90,13 @@ pub fn wav(samples: &[f32]) -> Vec<u8> {
 /// a free port, on the current tokio runtime.
 pub async fn start_service(checkpoint: &Path, capacity: usize, limits: Limits) -> SocketAddr {
     let generator = Generator::load(checkpoint, None, None).unwrap();
-    let service =
-        Service { generator: Arc::new(generator), vectors: None, queue: Queue::new(capacity, 1, 1), limits };
+    let service = Service {
+        generator: Arc::new(generator),
+        vectors: None,
+        asr: None,
+        queue: Queue::new(capacity, 1, 1),
+        limits,
+    };
     start(service.app()).await
 }
 

@@ -4,6 +4,7 @@ mod json;
 mod subtitles;
 mod table;
 pub mod textgrid;
+pub mod write;
 
 use crate::decode::{decode, lines};
 use crate::error::io_error;

@@ -1,6 +1,6 @@
-//! WavLM's dense layers on the shared CPU kernels (the `kernels` crate, as the denoiser's): products
-//! in AVX-512 or AVX2 tiles from weights packed once at load (the `gemm` crate on other CPUs), GELU and
-//! softmax. Only the layer norm is WavLM's own (its moments in f64).
+//! The speech networks' dense layers (WavLM's and Whisper's) on the shared CPU kernels (the `kernels`
+//! crate, as the denoiser's): products in AVX-512 or AVX2 tiles from weights packed once at load (the
+//! `gemm` crate on other CPUs), GELU and softmax. Only the layer norm is their own (moments in f64).
 
 pub use crate::Mat;
 use kernels::{product, Isa, Ops, Panels, PANEL};

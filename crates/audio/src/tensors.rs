@@ -1,6 +1,5 @@
-//! Tensors by canonical name ([`super::keys::canonical_name`]), read from safetensors.
+//! A network's f32 tensors by canonical name (each network's [`Naming`]), read from safetensors.
 
-use super::keys::canonical_name;
 use crate::{Error, Result};
 use safetensors::{Dtype, SafeTensors};
 use std::collections::BTreeMap;
@@ -18,15 +17,29 @@ pub struct Tensor {
 #[derive(Debug)]
 pub struct TensorMap {
     path: PathBuf,
+    naming: Naming,
     tensors: BTreeMap<String, Tensor>,
 }
 
+/// How a network's checkpoints name their tensors.
+#[derive(Debug, Clone, Copy)]
+pub struct Naming {
+    /// The network, for messages ("WavLM", "Whisper").
+    pub network: &'static str,
+    /// A file's tensor name → the name the network takes it by.
+    pub canonical: fn(&str) -> String,
+}
+
 impl TensorMap {
-    /// Tensors from any reader (a PyTorch `.pt` reader, tests), under HF or unilm names.
-    pub fn from_named(path: &Path, named: impl IntoIterator<Item = (String, Tensor)>) -> Result<Self> {
+    /// Tensors from any reader (a PyTorch `.pt` reader, tests), renamed by `naming`.
+    pub fn from_named(
+        path: &Path,
+        named: impl IntoIterator<Item = (String, Tensor)>,
+        naming: Naming,
+    ) -> Result<Self> {
         let mut tensors = BTreeMap::new();
         for (name, tensor) in named {
-            let key = canonical_name(&name);
+            let key = (naming.canonical)(&name);
             if tensors.insert(key.clone(), tensor).is_some() {
                 return Err(Error::Weights {
                     path: path.to_owned(),
@@ -34,11 +47,11 @@ impl TensorMap {
                 });
             }
         }
-        Ok(Self { path: path.to_owned(), tensors })
+        Ok(Self { path: path.to_owned(), naming, tensors })
     }
 
     /// Reads a `.safetensors` file (f32, f16 or bf16 tensors; all become f32).
-    pub fn from_safetensors(path: &Path) -> Result<Self> {
+    pub fn from_safetensors(path: &Path, naming: Naming) -> Result<Self> {
         let bad = |what: String| Error::Weights { path: path.to_owned(), what };
         let file = std::fs::File::open(path).map_err(|source| Error::Io { path: path.to_owned(), source })?;
         // SAFETY: the map is read-only and lives only inside this function; the file is not expected to
@@ -52,7 +65,7 @@ impl TensorMap {
                 to_f32(view.dtype(), view.data()).map_err(|what| bad(format!("tensor {name}: {what}")))?;
             named.push((name, Tensor { shape: view.shape().to_vec(), data }));
         }
-        Self::from_named(path, named)
+        Self::from_named(path, named, naming)
     }
 
     pub fn contains(&self, name: &str) -> bool {
@@ -82,7 +95,8 @@ impl TensorSource for TensorMap {
         let tensor = self.tensors.remove(name).ok_or_else(|| Error::Weights {
             path: self.path.clone(),
             what: format!(
-                "missing tensor {name} (shape {shape:?}); is this a WavLM checkpoint of this configuration?"
+                "missing tensor {name} (shape {shape:?}); is this a {} checkpoint of this configuration?",
+                self.naming.network
             ),
         })?;
         if tensor.shape != shape {
@@ -160,7 +174,7 @@ fn to_f32(dtype: Dtype, bytes: &[u8]) -> std::result::Result<Vec<f32>, String> {
             Ok(words(2).map(|b| f32::from_bits((u16::from_le_bytes([b[0], b[1]]) as u32) << 16)).collect())
         }
         Dtype::F16 => Ok(words(2).map(|b| f16_to_f32(u16::from_le_bytes([b[0], b[1]]))).collect()),
-        other => Err(format!("dtype {other:?} is not a float type WavLM can use")),
+        other => Err(format!("dtype {other:?} is not a float type")),
     }
 }
 
@@ -183,6 +197,7 @@ fn f16_to_f32(h: u16) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::wavlm::NAMING;
 
     #[test]
     fn random_tensors_are_deterministic_and_scaled() {
@@ -204,11 +219,13 @@ mod tests {
     #[test]
     fn take_checks_names_and_shapes() {
         let t = Tensor { shape: vec![2], data: vec![1.0, 2.0] };
-        let mut m = TensorMap::from_named(Path::new("w.safetensors"), [("mask_emb".to_string(), t)]).unwrap();
+        let mut m =
+            TensorMap::from_named(Path::new("w.safetensors"), [("mask_emb".to_string(), t)], NAMING).unwrap();
         assert!(m.take("masked_spec_embed", &[3]).unwrap_err().to_string().contains("shape [2]"));
         let mut m = TensorMap::from_named(
             Path::new("w.safetensors"),
             [("mask_emb".to_string(), Tensor { shape: vec![2], data: vec![1.0, 2.0] })],
+            NAMING,
         )
         .unwrap();
         assert_eq!(m.take("masked_spec_embed", &[2]).unwrap(), vec![1.0, 2.0]);
