@@ -143,8 +143,22 @@ impl WhisperConfig {
                 self.activation_function
             ));
         }
-        if self.max_source_positions == 0 || self.max_target_positions < 8 || self.vocab_size == 0 {
-            return Err("max_source_positions, max_target_positions and vocab_size must be positive".into());
+        let sizes = [
+            ("d_model", self.d_model),
+            ("num_mel_bins", self.num_mel_bins),
+            ("encoder_ffn_dim", self.encoder_ffn_dim),
+            ("decoder_ffn_dim", self.decoder_ffn_dim),
+            ("max_source_positions", self.max_source_positions),
+            ("vocab_size", self.vocab_size),
+        ];
+        if let Some((name, _)) = sizes.iter().find(|(_, v)| *v == 0) {
+            return Err(format!("{name} is 0: expected a positive size"));
+        }
+        if self.max_target_positions < 8 {
+            return Err(format!(
+                "max_target_positions {}: expected at least 8 (the prompt and a few words)",
+                self.max_target_positions
+            ));
         }
         Ok(())
     }
@@ -153,5 +167,22 @@ impl WhisperConfig {
 impl GenerationConfig {
     pub fn read(path: &Path) -> Result<Self> {
         read_json(path)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_must_be_positive_and_heads_divide_the_width() {
+        let ok = WhisperConfig::size("tiny").unwrap();
+        assert_eq!(ok.check(), Ok(()));
+        let zero = WhisperConfig { num_mel_bins: 0, ..ok.clone() };
+        assert!(zero.check().unwrap_err().contains("num_mel_bins is 0"));
+        let heads = WhisperConfig { decoder_attention_heads: 5, ..ok.clone() };
+        assert!(heads.check().unwrap_err().contains("decoder_attention_heads 5"));
+        let short = WhisperConfig { max_target_positions: 4, ..ok };
+        assert!(short.check().unwrap_err().contains("max_target_positions 4"));
     }
 }

@@ -190,8 +190,10 @@ impl Recogniser {
             let alignment = self.align(&audio, language, &decoded.tokens, size, &out.language)?;
             let (words, (start_s, end_s)) = segment_words(alignment, offset_s, span, last_speech_s);
             let end = words.last().map_or(end_s, |w| w.end_s);
+            // openai-whisper's seek, but always forward: a last word ending within half a frame of the
+            // window's start would otherwise read the same window again, forever.
             seek = if end > offset_s {
-                (end * FRAMES_PER_S as f64).round_ties_even() as usize
+                ((end * FRAMES_PER_S as f64).round_ties_even() as usize).max(seek + 1)
             } else {
                 seek + size
             };
