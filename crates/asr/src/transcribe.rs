@@ -97,6 +97,19 @@ impl Asr {
     }
 }
 
+/// A transcription under way: its features, options and language token, and where it has got to.
+struct Reading<'a> {
+    mel: &'a LogMel,
+    options: &'a Options,
+    language: u32,
+    /// The first feature frame of the next window.
+    seek: usize,
+    /// The end of the last word so far.
+    last_speech_s: f64,
+    /// Windows decoded (each draws its own samples).
+    window: u64,
+}
+
 /// A Whisper checkpoint ready to transcribe.
 pub struct Recogniser {
     pub model: Whisper,
@@ -172,49 +185,52 @@ impl Recogniser {
             duration_s: samples.len() as f64 / SAMPLE_RATE_HZ as f64,
             segments: Vec::new(),
         };
-        let (mut seek, mut last_speech_s, mut index) = (0usize, 0.0f64, 0u64);
-        while seek < content_frames {
-            let offset_s = seek as f64 / FRAMES_PER_S as f64;
-            let size = window.min(content_frames - seek);
-            let audio = self.model.encode(&mel.window(seek, size, window))?;
-            let decoded = self.with_fallback(&audio, language, options, index)?;
-            index += 1;
-            let silent = options.no_speech_threshold.is_some_and(|t| decoded.no_speech_prob > t)
-                && !options.logprob_threshold.is_some_and(|t| decoded.avg_logprob > t);
-            if silent {
-                seek += size;
-                progress(seek as f64 / FRAMES_PER_S as f64);
-                continue;
+        let mut read = Reading { mel: &mel, options, language, seek: 0, last_speech_s: 0.0, window: 0 };
+        while read.seek < content_frames {
+            let size = window.min(content_frames - read.seek);
+            if let Some(segment) = self.read_window(&mut read, size, &out.language)? {
+                out.segments.push(segment);
             }
-            let span = (offset_s, offset_s + size as f64 / FRAMES_PER_S as f64);
-            let alignment = self.align(&audio, language, &decoded.tokens, size, &out.language)?;
-            let (words, (start_s, end_s)) = segment_words(alignment, offset_s, span, last_speech_s);
-            let end = words.last().map_or(end_s, |w| w.end_s);
-            // openai-whisper's seek, but always forward: a last word ending within half a frame of the
-            // window's start would otherwise read the same window again, forever.
-            seek = if end > offset_s {
-                ((end * FRAMES_PER_S as f64).round_ties_even() as usize).max(seek + 1)
-            } else {
-                seek + size
-            };
-            if let Some(w) = words.last() {
-                last_speech_s = w.end_s;
-            }
-            let empty = start_s == end_s || decoded.text.trim().is_empty();
-            let segment = if empty {
-                Segment {
-                    start_s,
-                    end_s,
-                    words: Vec::new(),
-                    decoded: Decoded { tokens: Vec::new(), text: String::new(), ..decoded },
-                }
-            } else {
-                Segment { start_s, end_s, words, decoded }
-            };
-            out.segments.push(segment);
-            progress((seek as f64 / FRAMES_PER_S as f64).min(out.duration_s));
+            progress((read.seek as f64 / FRAMES_PER_S as f64).min(out.duration_s));
         }
         Ok(out)
+    }
+
+    /// Decodes the `size` frames from `read.seek` (a window, or what is left) in the language `code`:
+    /// its segment, `None` when judged silent; moves `read` on.
+    fn read_window(&self, read: &mut Reading, size: usize, code: &str) -> Result<Option<Segment>> {
+        let (options, language) = (read.options, read.language);
+        let offset_s = read.seek as f64 / FRAMES_PER_S as f64;
+        let audio = self.model.encode(&read.mel.window(read.seek, size, self.model.window_frames()))?;
+        let decoded = self.with_fallback(&audio, language, options, read.window)?;
+        read.window += 1;
+        let silent = options.no_speech_threshold.is_some_and(|t| decoded.no_speech_prob > t)
+            && !options.logprob_threshold.is_some_and(|t| decoded.avg_logprob > t);
+        if silent {
+            read.seek += size;
+            return Ok(None);
+        }
+        let span = (offset_s, offset_s + size as f64 / FRAMES_PER_S as f64);
+        let alignment = self.align(&audio, language, &decoded.tokens, size, code)?;
+        let (words, (start_s, end_s)) = segment_words(alignment, offset_s, span, read.last_speech_s);
+        let end = words.last().map_or(end_s, |w| w.end_s);
+        // openai-whisper's seek, but always forward: a last word ending within half a frame of the
+        // window's start would otherwise read the same window again, forever.
+        read.seek = if end > offset_s {
+            ((end * FRAMES_PER_S as f64).round_ties_even() as usize).max(read.seek + 1)
+        } else {
+            read.seek + size
+        };
+        if let Some(w) = words.last() {
+            read.last_speech_s = w.end_s;
+        }
+        // openai-whisper keeps an instantaneous or empty segment, emptied.
+        Ok(Some(if start_s == end_s || decoded.text.trim().is_empty() {
+            let decoded = Decoded { tokens: Vec::new(), text: String::new(), ..decoded };
+            Segment { start_s, end_s, words: Vec::new(), decoded }
+        } else {
+            Segment { start_s, end_s, words, decoded }
+        }))
     }
 
     fn language(&self, mel: &LogMel, options: &Options) -> Result<u32> {
