@@ -379,12 +379,9 @@ impl Attention {
         let per_head: Vec<(Mat, Option<Mat>)> = (0..self.heads)
             .into_par_iter()
             .map(|head| {
-                fn view(x: &Mat, rows: usize, first: usize, hd: usize) -> kernels::Mat<'_> {
-                    kernels::Mat::rows(&x.data[first..], rows, hd, x.cols)
-                }
-                let view = |x, rows| view(x, rows, head * hd, hd);
                 let mut logits = Mat::zeros(n, m);
-                matmul(logits.view_mut(), view(q, n), k.head(head, hd), false);
+                let q_head = kernels::Mat::rows(&q.data[head * hd..], n, hd, d);
+                matmul(logits.view_mut(), q_head, k.head(head, hd), false);
                 logits.data.iter_mut().for_each(|v| *v *= scale);
                 let kept = keep.contains(&head).then(|| logits.clone());
                 for (i, row) in logits.data.chunks_exact_mut(m.max(1)).enumerate() {
@@ -394,7 +391,12 @@ impl Attention {
                     softmax(row);
                 }
                 let mut out = Mat::zeros(n, hd);
-                matmul(out.view_mut(), logits.view(), view(v, m), false);
+                matmul(
+                    out.view_mut(),
+                    logits.view(),
+                    kernels::Mat::rows(&v.data[head * hd..], m, hd, d),
+                    false,
+                );
                 (out, kept)
             })
             .collect();

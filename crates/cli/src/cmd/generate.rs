@@ -166,7 +166,8 @@ fn text_input(
         ));
     }
     if let (Some(transcript), Some(vectors)) = (&args.transcript, &args.vectors) {
-        let text = align_transcript(generator, transcript, vectors, frames)?;
+        let words = text::read_transcript(transcript, &text::ReadOptions::default())?;
+        let text = align_transcript(generator, &words, transcript, vectors, frames)?;
         return Ok((Some(text), json!({"source": "transcript", "path": transcript})));
     }
     if !generator.config().variant.has_text() {
@@ -185,10 +186,7 @@ fn text_input(
     tracing::info!("no transcript given: transcribing {} for the text input", audio.display());
     let transcription = super::transcribe::transcribe(&asr, samples, audio)?;
     let transcript = transcription.transcript();
-    let vectors = text::Vectors::open(vectors, &text::CachePolicy::Beside)?;
-    let text = generator
-        .align_words(&transcript, &vectors, frames)
-        .with_context(|| format!("{}", audio.display()))?;
+    let text = align_transcript(generator, &transcript, audio, vectors, frames)?;
     let source = json!({
         "source": "asr", "model": asr.recogniser.path, "language": transcription.language,
         "words": transcript.words.len(), "text": transcription.text(),
@@ -196,16 +194,16 @@ fn text_input(
     Ok((Some(text), source))
 }
 
-/// The transcript's word vectors on the motion frames.
+/// `transcript`'s word vectors on the motion frames; `source` (the transcript or the speech) for messages.
 fn align_transcript(
     generator: &Generator,
-    path: &Path,
+    transcript: &text::Transcript,
+    source: &Path,
     vectors: &Path,
     frames: usize,
 ) -> anyhow::Result<Vec<f32>> {
-    let transcript = text::read_transcript(path, &text::ReadOptions::default())?;
     let vectors = text::Vectors::open(vectors, &text::CachePolicy::Beside)?;
-    generator.align_words(&transcript, &vectors, frames).with_context(|| format!("{}", path.display()))
+    generator.align_words(transcript, &vectors, frames).with_context(|| format!("{}", source.display()))
 }
 
 fn read_frames(path: &Path, option: &str) -> anyhow::Result<fileio::Array<f32>> {
