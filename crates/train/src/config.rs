@@ -16,8 +16,18 @@ use model::ModelConfig;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TrainConfig {
-    /// AdamW learning rate, constant (the peers: 3e-5, no schedule).
+    /// AdamW learning rate: the peak of the schedule that `warmup_steps` and `decay_steps` shape
+    /// (the peers: 3e-5, constant).
     pub lr: f64,
+    /// Steps over which the rate rises linearly to `lr` (step s trains at `lr`·(s + 1)/`warmup_steps`);
+    /// 0: none (the peers).
+    pub warmup_steps: u64,
+    /// The step at which the rate, after the warm-up, has fallen along a half cosine to `lr_final`, and
+    /// stays; 0: no decay, `lr` throughout (the peers). Counted from the run's first step, so a run's
+    /// rate at each step does not depend on `steps`, which a resume may change.
+    pub decay_steps: u64,
+    /// The rate at and after `decay_steps`.
+    pub lr_final: f64,
     /// AdamW (β1, β2) (the peers: PyTorch's default 0.9, 0.999).
     pub betas: [f64; 2],
     /// AdamW ε.
@@ -58,6 +68,9 @@ impl Default for TrainConfig {
     fn default() -> Self {
         Self {
             lr: 3e-5,
+            warmup_steps: 0,
+            decay_steps: 0,
+            lr_final: 0.0,
             betas: [0.9, 0.999],
             eps: 1e-8,
             weight_decay: 0.0,
@@ -96,8 +109,24 @@ impl TrainConfig {
         crate::Objective { guidance: self.guidance }
     }
 
-    pub fn adamw(&self) -> AdamWConfig {
-        AdamWConfig { lr: self.lr, betas: self.betas, eps: self.eps, weight_decay: self.weight_decay }
+    /// The learning rate of step `step` (0-based: the step that takes the weights from `step` to
+    /// `step + 1` optimiser steps).
+    pub fn lr_at(&self, step: u64) -> f64 {
+        let warmup = self.warmup_steps;
+        if step < warmup {
+            return self.lr * (step + 1) as f64 / warmup as f64;
+        }
+        if self.decay_steps == 0 {
+            return self.lr;
+        }
+        let progress = ((step - warmup) as f64 / (self.decay_steps - warmup) as f64).min(1.0);
+        self.lr_final + (self.lr - self.lr_final) * 0.5 * (1.0 + (std::f64::consts::PI * progress).cos())
+    }
+
+    /// AdamW's hyper-parameters for step `step`, its rate from [`TrainConfig::lr_at`].
+    pub fn adamw_at(&self, step: u64) -> AdamWConfig {
+        let lr = self.lr_at(step);
+        AdamWConfig { lr, betas: self.betas, eps: self.eps, weight_decay: self.weight_decay }
     }
 
     /// The fields that change a run's trajectory and differ between `self` and the configuration a run
@@ -106,6 +135,9 @@ impl TrainConfig {
     pub fn trajectory_changes(&self, saved: &TrainConfig) -> Vec<&'static str> {
         let fields = [
             ("lr", self.lr != saved.lr),
+            ("warmup_steps", self.warmup_steps != saved.warmup_steps),
+            ("decay_steps", self.decay_steps != saved.decay_steps),
+            ("lr_final", self.lr_final != saved.lr_final),
             ("betas", self.betas != saved.betas),
             ("eps", self.eps != saved.eps),
             ("weight_decay", self.weight_decay != saved.weight_decay),
@@ -124,6 +156,16 @@ impl TrainConfig {
         let bad = |field: &str, why: String| Err(Error::Invalid(format!("{field}: {why}")));
         if !(self.lr.is_finite() && self.lr > 0.0) {
             return bad("lr", format!("{} must be a positive number", self.lr));
+        }
+        if !(self.lr_final.is_finite() && (0.0..=self.lr).contains(&self.lr_final)) {
+            return bad("lr_final", format!("{} must be in [0, lr = {}]", self.lr_final, self.lr));
+        }
+        if self.decay_steps != 0 && self.decay_steps <= self.warmup_steps {
+            let why = format!(
+                "{} must be 0 (no decay) or above warmup_steps = {}",
+                self.decay_steps, self.warmup_steps
+            );
+            return bad("decay_steps", why);
         }
         if let Some(b) = self.betas.iter().find(|b| !(0.0..1.0).contains(*b)) {
             return bad("betas", format!("{b} must be in [0, 1)"));
@@ -182,10 +224,26 @@ mod tests {
             ("[model.network]\nlatnt = 3\n", "latnt"),
             ("diffusion_steps = 6000\n", "diffusion_steps"),
             ("guidance = 0\n", "guidance: 0 must be in (0, 10]"),
+            ("lr = 1e-3\nlr_final = 2e-3\n", "lr_final: 0.002 must be in [0, lr = 0.001]"),
+            ("warmup_steps = 10\ndecay_steps = 10\n", "decay_steps: 10 must be 0"),
         ] {
             std::fs::write(&path, text).unwrap();
             let err = TrainConfig::read(&path).unwrap_err().to_string();
             assert!(err.contains("train.toml") && err.contains(needle), "{text}: {err}");
         }
+    }
+
+    #[test]
+    fn the_rate_warms_up_linearly_then_falls_along_a_half_cosine() {
+        let c =
+            TrainConfig { lr: 1e-3, warmup_steps: 4, decay_steps: 104, lr_final: 1e-4, ..Default::default() };
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-15;
+        assert!([2.5e-4, 5e-4, 7.5e-4, 1e-3].iter().enumerate().all(|(s, &lr)| close(c.lr_at(s as u64), lr)));
+        assert!(close(c.lr_at(54), 1e-4 + 0.9e-3 * 0.5)); // half way down
+        assert!(close(c.lr_at(104), 1e-4) && close(c.lr_at(10_000), 1e-4));
+        assert!((5..104).all(|s| c.lr_at(s) < c.lr_at(s - 1)));
+        let constant = TrainConfig::default();
+        assert!([0, 1, 450_000].iter().all(|&s| constant.lr_at(s) == constant.lr));
+        assert_eq!(c.adamw_at(54).lr, c.lr_at(54));
     }
 }

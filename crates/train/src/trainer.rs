@@ -160,7 +160,8 @@ impl Run<'_> {
             if done.is_multiple_of(c.log_every) || done == c.steps || valid_loss.is_some() {
                 let samples_per_s = timer.1 as f64 / timer.0.elapsed().as_secs_f64();
                 timer = (Instant::now(), 0);
-                self.log(LogEntry { step: done, loss, lr: c.lr, samples_per_s, valid_loss }, progress)?;
+                let lr = c.lr_at(done - 1);
+                self.log(LogEntry { step: done, loss, lr, samples_per_s, valid_loss }, progress)?;
             }
             if done.is_multiple_of(c.checkpoint_every) || done == c.steps {
                 self.save()?;
@@ -206,7 +207,7 @@ impl Run<'_> {
         let mut rng = StepRng::train(c.seed, step);
         self.batcher.fill(self.data, indices, &c.model, &self.schedule, c.cond_mask_prob, &mut rng)?;
         let batch = self.batcher.view(&c.model);
-        self.engine.step(&batch, &self.batcher.x0, &c.adamw())
+        self.engine.step(&batch, &self.batcher.x0, &c.adamw_at(step))
     }
 
     /// Mean loss over the first `valid_windows` validation windows, with the fixed t and ε of

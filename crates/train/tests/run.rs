@@ -112,6 +112,33 @@ fn two_n_steps_equal_n_steps_resume_n_steps_bit_for_bit() {
     }
 }
 
+/// The warm-up and the cosine decay are what each step trains with: logged per step, followed by a
+/// resumed run bit for bit, and different weights from the constant rate.
+#[test]
+fn a_scheduled_rate_trains_logs_and_resumes() {
+    let constant = config(Variant::Ohgesture, 10);
+    let c = TrainConfig { warmup_steps: 3, decay_steps: 8, lr_final: 1e-4, ..constant.clone() };
+    let (data, stop) = (windows(&c.model, 9), AtomicBool::new(false));
+    let straight = tempfile::tempdir().unwrap();
+    run(&data, None, &c, straight.path(), options(&stop));
+    let log = train::log::read(&straight.path().join(train::run_dir::LOG_FILE)).unwrap();
+    let rates: Vec<f64> = log.iter().map(|e| e.lr).collect();
+    // (Through JSON, which may move the last bit.)
+    assert!((0..10).all(|s| (rates[s] - c.lr_at(s as u64)).abs() < 1e-15), "{rates:?}");
+    assert!(
+        rates[0] < rates[1] && rates[1] < rates[2] && rates[3] > rates[4] && rates[7] > rates[8],
+        "{rates:?}"
+    );
+    assert!((rates[2] - c.lr).abs() < 1e-15 && (rates[9] - 1e-4).abs() < 1e-15, "{rates:?}");
+    let split = tempfile::tempdir().unwrap();
+    run(&data, None, &TrainConfig { steps: 6, ..c.clone() }, split.path(), options(&stop));
+    run(&data, None, &c, split.path(), TrainOptions { resume: true, ..options(&stop) });
+    assert_same(straight.path(), split.path(), "resuming a scheduled run");
+    let flat = tempfile::tempdir().unwrap();
+    run(&data, None, &constant, flat.path(), options(&stop));
+    assert!(fingerprint(flat.path()).0 != fingerprint(straight.path()).0, "the schedule changed nothing");
+}
+
 #[test]
 fn a_passed_deadline_saves_and_stops_like_the_stop_flag() {
     let c = config(Variant::Dsg, 5);
