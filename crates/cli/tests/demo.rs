@@ -95,6 +95,15 @@ fn the_sweep_reproduces_the_demo(out: &std::path::Path, report: &serde_json::Val
     let page = std::fs::read_to_string(out.join("grid/sweep.html")).unwrap();
     assert!(page.contains("DDIM-4 η=0.5 γ=3") && page.contains("<svg"));
 
+    // The demo's network learnt the null speech, so it takes speech guidance (a third pass per step).
+    assert!(std::fs::read_to_string(out.join("run/config.toml")).unwrap().contains("speech_mask_prob = 0.1"));
+    let speech = out.join("speech");
+    let args =
+        ["--ddim-steps", "4", "--no-ddpm", "--eta", "0.5", "--guidance", "3", "--speech-guidance", "2"];
+    let run = sweep(&[&args[..], &["-o", speech.to_str().unwrap()]].concat());
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(String::from_utf8(run.stdout).unwrap().contains("| DDIM-4 η=0.5 γ=3 γₛ=2 |"));
+
     let bad = sweep(&["--eta", "2", "-o", grid]);
     assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("--eta 2"));
     let empty = tempfile::tempdir().unwrap();

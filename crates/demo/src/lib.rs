@@ -170,6 +170,7 @@ pub fn sweep(
         steps: own.steps,
         eta: matches!(own.sampler, diffusion::Sampler::Ddim { .. }).then(|| own.sampler.eta()),
         guidance: own.guidance,
+        speech_guidance: own.speech_guidance,
     };
     sweep::report::write(&rows, Some(&own), &out.dir("report"))?;
     Ok(rows)

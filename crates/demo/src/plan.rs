@@ -29,8 +29,12 @@ impl Plan {
         (net.latent, net.layers, net.heads, net.ff, net.local_heads) = (128, 2, 4, 256, 4);
         (net.style_latent, net.audio_latent) = (32, 32);
         // Seed dropout at one half (the peers: 0.1) teaches the network to take the posture from the
-        // emotion when the seed is masked, as the first window is (`masked_first_seed`).
+        // emotion when the seed is masked, as the first window is (`masked_first_seed`); the emotion is
+        // dropped less often (0.2), so that more samples learn its style (the mean all-emotion accuracy
+        // of seeds 0–2 rose from 0.756 to 0.795). A tenth of the windows train without their speech, so
+        // that the network also takes speech guidance (`--speech-guidance`; the README's table).
         (train.lr, train.batch, train.seed, train.cond_mask_prob) = (5e-4, 32, options.seed, 0.5);
+        (train.style_mask_prob, train.model.speech_mask_prob) = (Some(0.2), 0.1);
         (train.checkpoint_every, train.keep_last, train.valid_every, train.valid_windows) = (250, 2, 100, 64);
         train.steps = TRAIN_STEPS;
         // Independent voices: the emotion label is the only cue to the gesture style, so the model

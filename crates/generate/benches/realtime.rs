@@ -19,6 +19,7 @@ fn bench(c: &mut Criterion) {
         sampler,
         steps,
         guidance,
+        speech_guidance: 1.0,
         unconditional: Unconditional::Null,
         emotion: vec![1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         first_seed: vec![0.0; 8 * 1141],

@@ -55,6 +55,11 @@ pub struct Options {
     pub steps: usize,
     /// Guidance γ in x̂0 = γ·G(c) + (1 − γ)·G(c∅); 1 is the plain conditional model (one batch of 1).
     pub guidance: f32,
+    /// Speech guidance γₛ in x̂0 = G(c∅∅) + γₛ·(G(c∅) − G(c∅∅)) + γ·(G(c) − G(c∅)), c∅∅ being c∅
+    /// without the speech: how much more the motion follows the speech than the network alone makes
+    /// it. 1 is the paper's guidance; any other value needs a network that learnt the null speech
+    /// (`ModelConfig::speech_mask_prob` > 0) and [`Unconditional::Null`]. γₛ = γ costs no extra pass.
+    pub speech_guidance: f32,
     pub unconditional: Unconditional,
     /// Emotion weights, one per emotion of the checkpoint.
     pub emotion: Vec<f32>,

@@ -58,6 +58,8 @@ pub struct Settings {
     pub steps: usize,
     /// Classifier-free guidance γ.
     pub guidance: f32,
+    /// Speech guidance γₛ ([`crate::Options::speech_guidance`]; 1: the paper's guidance).
+    pub speech_guidance: f32,
     pub seed: u64,
     /// Start from the last frames of this motion (ZeroEGGS skeleton) instead of the mean pose.
     pub seed_motion: Option<Bvh>,
@@ -91,6 +93,7 @@ impl Default for Settings {
             sampler: Sampler::Ddim { eta: 0.5 },
             steps: 25,
             guidance: 3.0,
+            speech_guidance: 1.0,
             seed: 0,
             seed_motion: None,
             masked_first_seed: false,
@@ -294,6 +297,7 @@ impl Generator {
             sampler: settings.sampler,
             steps: settings.steps,
             guidance: settings.guidance,
+            speech_guidance: settings.speech_guidance,
             unconditional,
             emotion,
             first_seed,

@@ -102,5 +102,16 @@ fn check_options(config: &model::ModelConfig, opts: &Options) -> Result<(), Erro
     if !opts.guidance.is_finite() {
         return Err(input_error("guidance", format!("{} is not a finite number", opts.guidance)));
     }
+    let speech = opts.speech_guidance;
+    if !speech.is_finite() {
+        return Err(input_error("speech_guidance", format!("{speech} is not a finite number")));
+    }
+    if speech != 1.0 && config.speech_mask_prob == 0.0 {
+        let why = format!("{speech} needs a network trained with the null speech ([model] speech_mask_prob > 0 in train.toml); this one never heard silence in place of speech, so give 1");
+        return Err(input_error("speech_guidance", why));
+    }
+    if speech != 1.0 && opts.unconditional != Unconditional::Null {
+        return Err(input_error("speech_guidance", format!("{speech}: emotion interpolation takes 1")));
+    }
     Ok(())
 }

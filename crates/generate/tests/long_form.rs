@@ -26,6 +26,7 @@ fn options(net: &model::Denoiser, guidance: f32, seed: u64) -> Options {
         sampler: Sampler::Ddim { eta: 0.0 },
         steps: 4,
         guidance,
+        speech_guidance: 1.0,
         unconditional: Unconditional::Null,
         emotion: parse_emotion("happy", &config.emotions, 1.0).unwrap(),
         first_seed: vec![0.0; config.network.seed_frames * config.network.features],
@@ -74,6 +75,27 @@ fn seeds_and_guidance(net: &model::Denoiser) {
     to_sad.unconditional =
         Unconditional::Emotion(parse_emotion("sad", &net.weights.config.emotions, 1.0).unwrap());
     assert_ne!(guided, run(net, frames, &to_sad), "emotion interpolation is not the null condition");
+}
+
+#[test]
+fn speech_guidance_needs_a_network_that_learnt_the_null_speech() {
+    let mut net = networks().swap_remove(0);
+    let frames = 40;
+    let a = audio(frames);
+    let cond = Conditions { frames, audio: &a, audio_dim: 1024, text: None };
+    let mut opts = options(&net, 3.0, 7);
+    opts.speech_guidance = 2.0;
+    let err = generate(&net, &cond, &opts, |_| {}).unwrap_err().to_string();
+    assert!(err.contains("speech_guidance") && err.contains("speech_mask_prob"), "{err}");
+    net.weights.config.speech_mask_prob = 0.1;
+    let paper = run(&net, frames, &options(&net, 3.0, 7));
+    let (speech, joint) =
+        (run(&net, frames, &opts), run(&net, frames, &Options { speech_guidance: 3.0, ..opts.clone() }));
+    assert!(speech.iter().all(|v| v.is_finite()) && speech != paper && speech != joint && joint != paper);
+    opts.unconditional =
+        Unconditional::Emotion(parse_emotion("sad", &net.weights.config.emotions, 1.0).unwrap());
+    let err = generate(&net, &cond, &opts, |_| {}).unwrap_err().to_string();
+    assert!(err.contains("speech_guidance") && err.contains("interpolation"), "{err}");
 }
 
 #[test]

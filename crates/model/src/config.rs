@@ -154,6 +154,17 @@ pub struct ModelConfig {
     pub network: Network,
     pub audio: Audio,
     pub text: Text,
+    /// Probability that training masks a window's speech (audio features and word vectors zeroed), so
+    /// that the network also learns to gesture without it. Where it is above 0, guidance's c∅ masks the
+    /// speech with the emotion and the seed, and the guidance then sharpens how the motion follows the
+    /// speech as well as the emotion. 0 (and absent from `config.toml`): the peers' network, which
+    /// never masks the speech.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub speech_mask_prob: f64,
+}
+
+fn is_zero(p: &f64) -> bool {
+    *p == 0.0
 }
 
 /// The emotions in the published one-hot order (PEERS.md §G.15), defined in [`takes::Emotion`].
@@ -168,6 +179,7 @@ impl Default for ModelConfig {
             network: Network::default(),
             audio: Audio::default(),
             text: Text::default(),
+            speech_mask_prob: 0.0,
         }
     }
 }
@@ -222,6 +234,10 @@ impl ModelConfig {
             (n.seed_frames <= n.frames, format!("seed_frames {} exceeds frames {}", n.seed_frames, n.frames)),
             (!self.emotions.is_empty(), "emotions is empty".to_string()),
             (self.fps > 0.0, format!("fps {} must be positive", self.fps)),
+            (
+                (0.0..=1.0).contains(&self.speech_mask_prob),
+                format!("speech_mask_prob {} must be in [0, 1]", self.speech_mask_prob),
+            ),
         ];
         match checks.into_iter().find(|(ok, _)| !ok) {
             Some((_, message)) => Err(message),
@@ -244,6 +260,9 @@ mod tests {
         let back: ModelConfig = toml::from_str(&c.to_toml()).unwrap();
         assert_eq!(back, c);
         assert!(c.to_toml().contains("variant = \"ohgesture-compat\""));
+        assert!(!c.to_toml().contains("speech_mask_prob"), "the peers' files stay as they were");
+        let masked = ModelConfig { speech_mask_prob: 0.2, ..c };
+        assert_eq!(toml::from_str::<ModelConfig>(&masked.to_toml()).unwrap(), masked);
     }
 
     #[test]
@@ -256,6 +275,9 @@ mod tests {
         std::fs::write(&path, "varient = \"dsg\"\n").unwrap();
         let err = ModelConfig::read(&path).unwrap_err().to_string();
         assert!(err.contains("varient"), "{err}");
+        std::fs::write(&path, "speech_mask_prob = 1.5\n").unwrap();
+        let err = ModelConfig::read(&path).unwrap_err().to_string();
+        assert!(err.contains("speech_mask_prob 1.5 must be in [0, 1]"), "{err}");
         assert!("dsg2".parse::<Variant>().unwrap_err().contains("dsg2"));
         assert_eq!("ohgesture-compat".parse::<Variant>().unwrap(), Variant::OhgestureCompat);
     }

@@ -25,6 +25,7 @@ pub struct Sampling {
     pub steps: usize,
     pub eta: f64,
     pub guidance: f32,
+    pub speech_guidance: f32,
     pub seed: u64,
 }
 
@@ -39,6 +40,7 @@ impl Default for Sampling {
             steps: s.steps,
             eta: s.sampler.eta(),
             guidance: s.guidance,
+            speech_guidance: s.speech_guidance,
             seed: s.seed,
         }
     }
@@ -64,6 +66,7 @@ impl Sampling {
             sampler,
             steps: self.steps,
             guidance: self.guidance,
+            speech_guidance: self.speech_guidance,
             seed: self.seed,
             ..Settings::default()
         })
@@ -108,6 +111,7 @@ pub async fn read_form(mut multipart: Multipart) -> Result<Form, ApiError> {
             "steps" => s.steps = number(&name, text()?)?,
             "eta" => s.eta = number(&name, text()?)?,
             "guidance" => s.guidance = number(&name, text()?)?,
+            "speech_guidance" => s.speech_guidance = number(&name, text()?)?,
             "seed" => s.seed = number(&name, text()?)?,
             "fps" => form.fps = number(&name, text()?)?,
             "smooth" => form.smooth = number(&name, text()?)?,

@@ -4,7 +4,7 @@
 //! Generate fields: `audio` (WAV/FLAC file, required), `transcript` (a timed transcript file, for text
 //! models on a server with `--vectors`; without one, a server with a Whisper model transcribes the
 //! audio, and the answer's `x-ohgesture-text` header says which: `transcript`, `asr` or `none`), `emotion`, `intensity`, `sampler` (ddim|ddpm), `steps`, `eta`,
-//! `guidance`, `seed`, `format` (bvh|json), `fps` (of the answer, 60), `smooth` (true|false).
+//! `guidance`, `speech_guidance`, `seed`, `format` (bvh|json), `fps` (of the answer, 60), `smooth` (true|false).
 //!
 //! Time limits ([`Limits`]): the body must arrive within `body_timeout` (408), and the whole request,
 //! queueing included, within `timeout` (504); the body is read before the job takes a place in the

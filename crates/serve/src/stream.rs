@@ -1,7 +1,7 @@
 //! `WS /v1/stream`: speech in, motion out, window by window.
 //!
 //! The client opens with a JSON text message: `{ "format": "f32le" | "i16le", "sample_rate": 16000,
-//! "emotion": .., "steps": .., "sampler": .., "guidance": .., "seed": .. }`, then sends the speech as
+//! "emotion": .., "steps": .., "sampler": .., "guidance": .., "speech_guidance": .., "seed": .. }`, then sends the speech as
 //! binary messages of 16 kHz mono samples and ends with the text message `{ "end": true }`. The server
 //! answers `{ "type": "ready", "fps", "window_frames" }`, then one `{ "type": "frames", "window",
 //! "first_frame", "frames": [[channels]], "audio_s", "elapsed_s" }` per finished window (the first

@@ -10,6 +10,22 @@ use crate::window::WindowSource;
 use crate::{Batch, Error, Objective, Result, StepRng};
 use model::ModelConfig;
 
+/// Per-sample probabilities of dropping each condition, independently.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Dropout {
+    /// The emotion embedding (zeroed at its output).
+    pub style: f64,
+    /// The seed (zeroed at its Linear's input).
+    pub seed: f64,
+    /// The speech: audio features and word vectors zeroed at the input.
+    pub speech: f64,
+}
+
+impl Dropout {
+    /// No dropout: validation batches.
+    pub const NONE: Self = Self { style: 0.0, seed: 0.0, speech: 0.0 };
+}
+
 /// The owned inputs and target of one batch.
 #[derive(Default)]
 pub struct Batcher {
@@ -36,17 +52,19 @@ impl Batcher {
     }
 
     /// Fills the batch with windows `indices` of `source`. Per sample, in order: t ~ U{0..T−1}, then the
-    /// emotion and seed dropouts (each with probability `drop`); then ε, one forked stream per sample. A window whose
-    /// slices or label do not fit `model` is an error naming it. With a guided objective each window
-    /// is followed in the batch by its unconditional copy: the same x_t, t and inputs, emotion and
-    /// seed dropped; `x0` keeps one entry per window.
+    /// emotion and seed dropouts, then the speech dropout (audio and text zeroed) where `drop.speech`
+    /// is above 0; then ε, one forked stream per sample. A window whose slices or label do not fit
+    /// `model` is an error naming it. With a guided objective each window is followed in the batch by
+    /// its unconditional copy: the same x_t, t and inputs, emotion and seed dropped, and the speech
+    /// where the network learns the null speech (`model.speech_mask_prob` > 0); `x0` keeps one entry
+    /// per window.
     pub fn fill(
         &mut self,
         source: &dyn WindowSource,
         indices: &[usize],
         model: &ModelConfig,
         schedule: &Schedule,
-        drop: f64,
+        drop: Dropout,
         rng: &mut StepRng,
     ) -> Result<()> {
         let n = &model.network;
@@ -83,8 +101,12 @@ impl Batcher {
                 self.text[s * f * dim..(s + 1) * f * dim].copy_from_slice(text);
             }
             self.t.push(rng.uniform.below(schedule.len()));
-            self.keep_style.push(rng.uniform.unit_f64() >= drop);
-            self.keep_seed.push(rng.uniform.unit_f64() >= drop);
+            self.keep_style.push(rng.uniform.unit_f64() >= drop.style);
+            self.keep_seed.push(rng.uniform.unit_f64() >= drop.seed);
+            // Drawn only where speech is dropped, so that the peers' batches keep their stream.
+            if drop.speech > 0.0 && rng.uniform.unit_f64() < drop.speech {
+                self.mask_speech(s);
+            }
         }
         resize(&mut self.eps, self.x0.len());
         resize(&mut self.x_t, self.x0.len());
@@ -99,13 +121,22 @@ impl Batcher {
                 forward_process(schedule, t[s], &x0[s * per..(s + 1) * per], &mut noise, eps, x_t)
             });
         if self.objective.copies() == 2 {
-            self.add_unconditional_copies();
+            self.add_unconditional_copies(model.speech_mask_prob > 0.0);
         }
         Ok(())
     }
 
-    /// Each sample followed by its copy with the emotion and the seed dropped (c∅).
-    fn add_unconditional_copies(&mut self) {
+    /// Zeroes sample `s`'s audio and text: the null speech.
+    fn mask_speech(&mut self, s: usize) {
+        for v in [&mut self.audio, &mut self.text] {
+            let per = v.len() / self.size;
+            v[s * per..(s + 1) * per].fill(0.0);
+        }
+    }
+
+    /// Each sample followed by its copy with the emotion and the seed dropped (c∅), and the speech
+    /// where `null_speech`.
+    fn add_unconditional_copies(&mut self, null_speech: bool) {
         let b = self.size;
         let twice = |v: &mut Vec<f32>| {
             let per = v.len() / b;
@@ -121,6 +152,9 @@ impl Batcher {
             *keep = keep.iter().flat_map(|&k| [k, false]).collect();
         }
         self.size = 2 * b;
+        if null_speech {
+            (0..b).for_each(|s| self.mask_speech(2 * s + 1));
+        }
     }
 
     pub fn view(&self, model: &ModelConfig) -> Batch<'_> {
@@ -170,8 +204,8 @@ mod tests {
     use super::*;
     use crate::{InMemoryWindows, WindowDims};
 
-    #[test]
-    fn a_guided_batch_follows_each_window_with_its_unconditional_copy() {
+    /// A tiny text-conditioned model and `count` windows whose values are all non-zero.
+    fn tiny_windows(count: usize) -> (ModelConfig, InMemoryWindows) {
         let mut model = ModelConfig::published(model::Variant::Ohgesture);
         let n = &mut model.network;
         (n.frames, n.features, n.seed_frames) = (6, 3, 2);
@@ -179,14 +213,58 @@ mod tests {
         let dims =
             WindowDims { frames: 6, features: 3, audio_dim: 2, text_dim: Some(4), emotions: model.styles() };
         let mut windows = InMemoryWindows::new(dims);
-        for k in 0..3 {
-            let value = |len: usize| (0..len).map(|i| (i + 10 * k) as f32).collect::<Vec<f32>>();
-            windows.push(&value(18), &value(12), Some(&value(24)), k).unwrap();
+        for k in 0..count {
+            let value = |len: usize| (0..len).map(|i| (1 + i + 10 * k) as f32).collect::<Vec<f32>>();
+            windows.push(&value(18), &value(12), Some(&value(24)), k % 6).unwrap();
         }
+        (model, windows)
+    }
+
+    #[test]
+    fn speech_dropout_zeroes_a_windows_audio_and_text_together() {
+        let (mut model, windows) = tiny_windows(16);
+        let schedule = Schedule::cosine(1000);
+        let indices: Vec<usize> = (0..16).collect();
+        let mut batcher = Batcher::new(Objective::PLAIN);
+        let drop = Dropout { speech: 0.5, ..Dropout::NONE };
+        batcher.fill(&windows, &indices, &model, &schedule, drop, &mut StepRng::train(4, 9)).unwrap();
+        let batch = batcher.view(&model);
+        let mut masked = 0;
+        for s in 0..16 {
+            let (one, window) = (batch.samples(s..s + 1), windows.window(s));
+            if one.audio.iter().all(|&v| v == 0.0) {
+                assert!(one.text.unwrap().iter().all(|&v| v == 0.0), "sample {s}: text masked with audio");
+                masked += 1;
+            } else {
+                assert_eq!((one.audio, one.text), (window.audio, window.text), "sample {s} as drawn");
+            }
+            assert_eq!(one.style[window.emotion], 1.0, "the emotion stays");
+        }
+        assert!((3..=13).contains(&masked), "{masked} of 16 masked at p = 0.5");
+        // A guided batch's unconditional copies lose the speech where the network learns the null
+        // speech, dropout or not.
+        model.speech_mask_prob = 0.1;
+        let mut guided = Batcher::new(Objective { guidance: 2.0 });
+        guided
+            .fill(&windows, &indices[..3], &model, &schedule, Dropout::NONE, &mut StepRng::train(4, 9))
+            .unwrap();
+        let g = guided.view(&model);
+        for s in 0..3 {
+            assert_eq!(g.samples(2 * s..2 * s + 1).audio, windows.window(s).audio);
+            let copy = g.samples(2 * s + 1..2 * s + 2);
+            assert!(copy.audio.iter().chain(copy.text.unwrap()).all(|&v| v == 0.0), "c∅ of {s}");
+        }
+    }
+
+    #[test]
+    fn a_guided_batch_follows_each_window_with_its_unconditional_copy() {
+        let (model, windows) = tiny_windows(3);
         let schedule = Schedule::cosine(1000);
         let fill = |objective: Objective| {
             let mut batcher = Batcher::new(objective);
-            batcher.fill(&windows, &[2, 0, 1], &model, &schedule, 0.0, &mut StepRng::train(4, 9)).unwrap();
+            batcher
+                .fill(&windows, &[2, 0, 1], &model, &schedule, Dropout::NONE, &mut StepRng::train(4, 9))
+                .unwrap();
             batcher
         };
         let (plain, guided) = (fill(Objective::PLAIN), fill(Objective { guidance: 2.0 }));

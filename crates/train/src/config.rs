@@ -43,6 +43,11 @@ pub struct TrainConfig {
     /// Probability, per sample and independently, of dropping the emotion embedding and of dropping the
     /// seed (PEERS.md §A.3).
     pub cond_mask_prob: f64,
+    /// Probability of dropping the emotion embedding, where it should differ from the seed's
+    /// `cond_mask_prob`; absent: `cond_mask_prob` for both (the peers). Every dropped emotion is a
+    /// sample that does not learn its emotion's style; guidance needs only some.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub style_mask_prob: Option<f64>,
     /// Classifier-free guidance γ inside the loss (the paper's Algorithm 1, step 6): the x̂0 scored is
     /// γ·G(x_t, t, c) + (1 − γ)·G(x_t, t, c∅), c∅ without the emotion and the seed. 1 (the peers'
     /// code) scores G(c) alone; any other γ runs both branches, twice the work per step. A network
@@ -78,6 +83,7 @@ impl Default for TrainConfig {
             steps: 450_000,
             diffusion_steps: 1000,
             cond_mask_prob: 0.1,
+            style_mask_prob: None,
             guidance: 1.0,
             seed: 0,
             checkpoint_every: 5000,
@@ -107,6 +113,16 @@ impl TrainConfig {
     /// What each step scores (see `guidance`).
     pub fn objective(&self) -> crate::Objective {
         crate::Objective { guidance: self.guidance }
+    }
+
+    /// Each condition's dropout probability in a training batch; the speech's is the network's
+    /// (`model.speech_mask_prob`), since it decides what guidance's c∅ hears.
+    pub fn dropout(&self) -> crate::Dropout {
+        crate::Dropout {
+            style: self.style_mask_prob.unwrap_or(self.cond_mask_prob),
+            seed: self.cond_mask_prob,
+            speech: self.model.speech_mask_prob,
+        }
     }
 
     /// The learning rate of step `step` (0-based: the step that takes the weights from `step` to
@@ -144,6 +160,7 @@ impl TrainConfig {
             ("batch", self.batch != saved.batch),
             ("diffusion_steps", self.diffusion_steps != saved.diffusion_steps),
             ("cond_mask_prob", self.cond_mask_prob != saved.cond_mask_prob),
+            ("style_mask_prob", self.style_mask_prob != saved.style_mask_prob),
             ("guidance", self.guidance != saved.guidance),
             ("seed", self.seed != saved.seed),
             ("model", self.model != saved.model),
@@ -176,8 +193,12 @@ impl TrainConfig {
         if !(self.weight_decay.is_finite() && self.weight_decay >= 0.0) {
             return bad("weight_decay", format!("{} must be a non-negative number", self.weight_decay));
         }
-        if !(0.0..=1.0).contains(&self.cond_mask_prob) {
-            return bad("cond_mask_prob", format!("{} must be in [0, 1]", self.cond_mask_prob));
+        for (field, p) in
+            [("cond_mask_prob", Some(self.cond_mask_prob)), ("style_mask_prob", self.style_mask_prob)]
+        {
+            if let Some(p) = p.filter(|p| !(0.0..=1.0).contains(p)) {
+                return bad(field, format!("{p} must be in [0, 1]"));
+            }
         }
         if !(self.guidance.is_finite() && self.guidance > 0.0 && self.guidance <= 10.0) {
             return bad("guidance", format!("{} must be in (0, 10]", self.guidance));
@@ -214,6 +235,12 @@ mod tests {
         assert_eq!(c, TrainConfig::default());
         assert_eq!((c.lr, c.betas, c.cond_mask_prob), (3e-5, [0.9, 0.999], 0.1));
         assert_eq!(toml::from_str::<TrainConfig>(&c.to_toml()).unwrap(), c);
+        assert_eq!(c.dropout(), crate::Dropout { style: 0.1, seed: 0.1, speech: 0.0 }, "the peers'");
+        let mut split = c.clone();
+        (split.style_mask_prob, split.model.speech_mask_prob) = (Some(0.2), 0.1);
+        assert_eq!(split.dropout(), crate::Dropout { style: 0.2, seed: 0.1, speech: 0.1 });
+        assert_eq!(toml::from_str::<TrainConfig>(&split.to_toml()).unwrap(), split);
+        assert_eq!(split.trajectory_changes(&c), ["style_mask_prob", "model"]);
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("train.toml");
         for (text, needle) in [
@@ -226,6 +253,8 @@ mod tests {
             ("guidance = 0\n", "guidance: 0 must be in (0, 10]"),
             ("lr = 1e-3\nlr_final = 2e-3\n", "lr_final: 0.002 must be in [0, lr = 0.001]"),
             ("warmup_steps = 10\ndecay_steps = 10\n", "decay_steps: 10 must be 0"),
+            ("style_mask_prob = 1.5\n", "style_mask_prob: 1.5 must be in [0, 1]"),
+            ("[model]\nspeech_mask_prob = -0.1\n", "speech_mask_prob -0.1 must be in [0, 1]"),
         ] {
             std::fs::write(&path, text).unwrap();
             let err = TrainConfig::read(&path).unwrap_err().to_string();

@@ -48,6 +48,7 @@ mod window;
 
 pub use adamw::{AdamW, AdamWConfig};
 pub use backward::{backward, Scratch};
+pub use batcher::Dropout;
 pub use config::TrainConfig;
 pub use dataset::{train_on_dataset, DatasetRun};
 pub use engine::Engine;

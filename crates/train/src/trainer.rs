@@ -9,7 +9,7 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use crate::batcher::Batcher;
+use crate::batcher::{Batcher, Dropout};
 use crate::engine::{self, Engine};
 use crate::log::{self, LogEntry};
 use crate::run_dir::{self, Saved, LOG_FILE, PLOT_FILE};
@@ -205,7 +205,7 @@ impl Run<'_> {
         let first = ((step % self.per_epoch) as usize) * c.batch;
         let indices = &self.order.1[first..first + c.batch];
         let mut rng = StepRng::train(c.seed, step);
-        self.batcher.fill(self.data, indices, &c.model, &self.schedule, c.cond_mask_prob, &mut rng)?;
+        self.batcher.fill(self.data, indices, &c.model, &self.schedule, c.dropout(), &mut rng)?;
         let batch = self.batcher.view(&c.model);
         self.engine.step(&batch, &self.batcher.x0, &c.adamw_at(step))
     }
@@ -219,7 +219,7 @@ impl Run<'_> {
         while first < count {
             let indices: Vec<usize> = (first..count.min(first + c.batch)).collect();
             let mut rng = StepRng::valid(c.seed, (first / c.batch) as u64);
-            self.batcher.fill(valid, &indices, &c.model, &self.schedule, 0.0, &mut rng)?;
+            self.batcher.fill(valid, &indices, &c.model, &self.schedule, Dropout::NONE, &mut rng)?;
             let batch = self.batcher.view(&c.model);
             total += self.engine.loss(&batch, &self.batcher.x0)? * indices.len() as f64;
             first += indices.len();

@@ -71,7 +71,7 @@ enum Command {
     ///
     /// Example: ohgesture eval sweep --checkpoint demo/run --reference demo/reference
     ///   --vectors demo/corpus/vectors.vec --extractor demo/report/extractor.safetensors -o sweep
-    Sweep(SweepArgs),
+    Sweep(Box<SweepArgs>),
 }
 
 #[derive(ClapArgs)]
@@ -103,6 +103,9 @@ struct SweepArgs {
     /// Guidance γ values.
     #[arg(long, value_delimiter = ',', default_value = "1,1.5,2,2.5,3")]
     guidance: Vec<f32>,
+    /// Speech guidance γₛ values (other than 1 only for a checkpoint trained with the null speech).
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    speech_guidance: Vec<f32>,
     /// Random seed of every generation.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -187,10 +190,11 @@ fn sweep(a: &SweepArgs) -> anyhow::Result<()> {
         ddpm_steps: if a.no_ddpm { Vec::new() } else { a.ddpm_steps.clone() },
         etas: a.eta.clone(),
         guidances: a.guidance.clone(),
+        speech_guidances: a.speech_guidance.clone(),
     };
     let points = grid.points();
     if points.is_empty() {
-        bail!("the grid is empty: give at least one step count and one --guidance");
+        bail!("the grid is empty: give at least one step count, one --guidance and one --speech-guidance");
     }
     let generator = a.checkpoint.load(true)?;
     let vectors = match &a.vectors {

@@ -58,6 +58,11 @@ pub struct GenerateArgs {
     /// Classifier-free guidance γ: x̂0 = γ·G(c) + (1 − γ)·G(c∅); 1 is the plain conditional model.
     #[arg(long, default_value_t = Settings::default().guidance)]
     guidance: f32,
+    /// Speech guidance γₛ: x̂0 = G(c∅∅) + γₛ·(G(c∅) − G(c∅∅)) + γ·(G(c) − G(c∅)), c∅∅ = c∅ without
+    /// the speech; above 1 the beats follow the speech more closely. 1 is the paper's guidance; other
+    /// values need a checkpoint trained with the null speech (config.toml's speech_mask_prob > 0).
+    #[arg(long, default_value_t = Settings::default().speech_guidance)]
+    speech_guidance: f32,
     /// Emotion interpolation: the unconditional branch keeps the seed and takes this emotion instead of
     /// c∅, so γ moves from it (γ = 0) to --emotion (γ = 1) and beyond.
     #[arg(long)]
@@ -125,6 +130,7 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
             "output": args.output, "frames": bvh.frames(), "fps": args.fps, "seconds": seconds,
             "model_frames": generated.frames, "steps": generated.steps,
             "sampler": format!("{:?}", settings.sampler), "guidance": settings.guidance, "seed": settings.seed,
+            "speech_guidance": settings.speech_guidance,
             "sampling_s": generated.sampling_s, "wall_s": started.elapsed().as_secs_f64(),
             "real_time_factor": generated.sampling_s / seconds, "text": text_source,
         });
@@ -262,6 +268,7 @@ fn settings(args: &GenerateArgs) -> anyhow::Result<Settings> {
         sampler,
         steps: args.steps,
         guidance: args.guidance,
+        speech_guidance: args.speech_guidance,
         seed: args.seed,
         seed_motion,
         masked_first_seed: args.masked_first_seed,

@@ -23,6 +23,9 @@ pub struct Point {
     pub eta: Option<f64>,
     /// Classifier-free guidance γ (1: the conditional prediction alone, one pass per step).
     pub guidance: f32,
+    /// Speech guidance γₛ (1: the paper's guidance; other values need a network that learnt the null
+    /// speech).
+    pub speech_guidance: f32,
 }
 
 impl Point {
@@ -33,10 +36,12 @@ impl Point {
         }
     }
 
-    /// `DDIM-50 η=0.5 γ=2.5`.
+    /// `DDIM-50 η=0.5 γ=2.5`, and ` γₛ=2` where the speech guidance is not 1.
     pub fn label(&self) -> String {
         let eta = self.eta.map(|e| format!(" η={e}")).unwrap_or_default();
-        format!("{}-{}{eta} γ={}", self.sampler.to_uppercase(), self.steps, self.guidance)
+        let speech = Some(self.speech_guidance).filter(|&g| g != 1.0).map(|g| format!(" γₛ={g}"));
+        let speech = speech.unwrap_or_default();
+        format!("{}-{}{eta} γ={}{speech}", self.sampler.to_uppercase(), self.steps, self.guidance)
     }
 }
 
@@ -48,16 +53,19 @@ pub struct Grid {
     pub ddpm_steps: Vec<usize>,
     pub etas: Vec<f64>,
     pub guidances: Vec<f32>,
+    pub speech_guidances: Vec<f32>,
 }
 
 impl Default for Grid {
-    /// DDIM 10/25/50/100 and DDPM 1000 (the paper's), η ∈ {0, 0.5, 1}, γ ∈ {1, 1.5, 2, 2.5, 3}.
+    /// DDIM 10/25/50/100 and DDPM 1000 (the paper's), η ∈ {0, 0.5, 1}, γ ∈ {1, 1.5, 2, 2.5, 3},
+    /// γₛ = 1 (which every network takes).
     fn default() -> Self {
         Self {
             ddim_steps: vec![10, 25, 50, 100],
             ddpm_steps: vec![1000],
             etas: vec![0.0, 0.5, 1.0],
             guidances: vec![1.0, 1.5, 2.0, 2.5, 3.0],
+            speech_guidances: vec![1.0],
         }
     }
 }
@@ -65,14 +73,16 @@ impl Default for Grid {
 impl Grid {
     pub fn points(&self) -> Vec<Point> {
         let mut points = Vec::new();
-        for &guidance in &self.guidances {
-            for &steps in &self.ddim_steps {
-                for &eta in &self.etas {
-                    points.push(Point { sampler: "ddim", steps, eta: Some(eta), guidance });
-                }
-            }
-            for &steps in &self.ddpm_steps {
-                points.push(Point { sampler: "ddpm", steps, eta: None, guidance });
+        for &speech_guidance in &self.speech_guidances {
+            for &guidance in &self.guidances {
+                let point = |sampler, steps, eta| Point { sampler, steps, eta, guidance, speech_guidance };
+                points.extend(
+                    self.ddim_steps
+                        .iter()
+                        .flat_map(|&s| self.etas.iter().map(move |&e| (s, e)))
+                        .map(|(s, e)| point("ddim", s, Some(e))),
+                );
+                points.extend(self.ddpm_steps.iter().map(|&s| point("ddpm", s, None)));
             }
         }
         points
@@ -208,6 +218,7 @@ impl Sweep<'_> {
                 masked_first_seed: self.masked_first_seed,
                 sampler: point.sampler_of(),
                 guidance: point.guidance,
+                speech_guidance: point.speech_guidance,
                 ..Settings::default()
             };
             let generated =
@@ -256,10 +267,13 @@ mod tests {
         let ddpm: Vec<_> = points.iter().filter(|p| p.sampler == "ddpm").collect();
         assert_eq!(ddpm.len(), 5);
         assert!(ddpm.iter().all(|p| p.eta.is_none() && p.steps == 1000 && p.sampler_of() == Sampler::Ddpm));
-        let paper = Point { sampler: "ddim", steps: 50, eta: Some(0.5), guidance: 2.5 };
+        let paper = Point { sampler: "ddim", steps: 50, eta: Some(0.5), guidance: 2.5, speech_guidance: 1.0 };
         assert!(points.contains(&paper));
         assert_eq!(paper.sampler_of(), Sampler::Ddim { eta: 0.5 });
         assert_eq!(paper.label(), "DDIM-50 η=0.5 γ=2.5");
         assert_eq!(ddpm[0].label(), "DDPM-1000 γ=1");
+        let speech = Grid { speech_guidances: vec![1.0, 2.0], ..Grid::default() }.points();
+        assert_eq!(speech.len(), 2 * points.len());
+        assert_eq!(speech[points.len()].label(), "DDIM-10 η=0 γ=1 γₛ=2");
     }
 }

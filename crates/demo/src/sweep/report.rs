@@ -129,7 +129,7 @@ mod tests {
     fn row(steps: usize, eta: Option<f64>, fgd: Option<f64>) -> Row {
         let sampler = if eta.is_some() { "ddim" } else { "ddpm" };
         Row {
-            point: Point { sampler, steps, eta, guidance: 2.0 },
+            point: Point { sampler, steps, eta, guidance: 2.0, speech_guidance: 1.0 },
             bc: Some(0.8),
             bc_shifted: Some(0.7),
             bc_gap: Some(0.1),
