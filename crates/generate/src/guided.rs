@@ -135,10 +135,13 @@ mod tests {
     use crate::Sampler;
     use std::sync::Mutex;
 
+    /// One pass's (audio, text).
+    type Heard = (Vec<f32>, Vec<f32>);
+
     /// Records the audio and text each call hears; predicts each pass's index + 1.
     struct Ears {
         config: model::ModelConfig,
-        heard: Mutex<Vec<(Vec<f32>, Vec<f32>)>>,
+        heard: Mutex<Vec<Heard>>,
     }
 
     impl model::Predictor for Ears {
@@ -161,9 +164,6 @@ mod tests {
             Ok(())
         }
     }
-
-    /// One pass's (audio, text).
-    type Heard = (Vec<f32>, Vec<f32>);
 
     /// What each pass heard, and the x̂0 of a network whose every pass predicts its
     /// own index + 1 (c → 1, the next → 2, …).

@@ -155,10 +155,9 @@ pub struct ModelConfig {
     pub audio: Audio,
     pub text: Text,
     /// Probability that training masks a window's speech (audio features and word vectors zeroed), so
-    /// that the network also learns to gesture without it. Where it is above 0, guidance's c∅ masks the
-    /// speech with the emotion and the seed, and the guidance then sharpens how the motion follows the
-    /// speech as well as the emotion. 0 (and absent from `config.toml`): the peers' network, which
-    /// never masks the speech.
+    /// that the network also learns to gesture without it. Where it is above 0, generation may ask for
+    /// speech guidance (`generate::Options::speech_guidance`), whose extra pass hears no speech.
+    /// 0 (and absent from `config.toml`): the peers' network, which never masks the speech.
     #[serde(skip_serializing_if = "is_zero")]
     pub speech_mask_prob: f64,
 }

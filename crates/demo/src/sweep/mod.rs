@@ -76,13 +76,10 @@ impl Grid {
         for &speech_guidance in &self.speech_guidances {
             for &guidance in &self.guidances {
                 let point = |sampler, steps, eta| Point { sampler, steps, eta, guidance, speech_guidance };
-                points.extend(
-                    self.ddim_steps
-                        .iter()
-                        .flat_map(|&s| self.etas.iter().map(move |&e| (s, e)))
-                        .map(|(s, e)| point("ddim", s, Some(e))),
-                );
-                points.extend(self.ddpm_steps.iter().map(|&s| point("ddpm", s, None)));
+                for &steps in &self.ddim_steps {
+                    points.extend(self.etas.iter().map(|&eta| point("ddim", steps, Some(eta))));
+                }
+                points.extend(self.ddpm_steps.iter().map(|&steps| point("ddpm", steps, None)));
             }
         }
         points
