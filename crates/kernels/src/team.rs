@@ -17,13 +17,16 @@ type Job = *const (dyn Fn(usize) + Sync);
 /// Shared state of a team: the current job and its counters.
 struct Team {
     job: std::sync::Mutex<Option<JobPtr>>,
-    /// Bumped once per job; helpers run a job when they see it change.
-    epoch: AtomicUsize,
+    /// The current job's door: its number (bits from [`EPOCH_SHIFT`]), whether helpers may still join
+    /// it ([`OPEN`]) and how many have (the low bits). Joining is one compare-and-swap on the whole
+    /// word, and the caller closes the door once every task is taken, so a helper that the system has
+    /// not scheduled in time is not waited for: its share is done by the others.
+    door: AtomicUsize,
     /// The next task to hand out, and the task count of the current job.
     next: AtomicUsize,
     tasks: AtomicUsize,
-    /// Helpers that have not finished the current job.
-    pending: AtomicUsize,
+    /// Helpers that have finished their part of the current job.
+    done: AtomicUsize,
     panicked: AtomicBool,
     /// Whether a job is running (a nested region then runs serially).
     active: AtomicBool,
@@ -45,12 +48,13 @@ thread_local! {
 /// [`for_each`] that `f` makes on this thread. With one thread, `f` runs alone and every [`for_each`]
 /// inside it is serial.
 pub fn run<R>(threads: usize, f: impl FnOnce() -> R) -> R {
+    assert!(threads <= JOINED, "a team of {threads} threads");
     let team = Team {
         job: std::sync::Mutex::new(None),
-        epoch: AtomicUsize::new(0),
+        door: AtomicUsize::new(0),
         next: AtomicUsize::new(0),
         tasks: AtomicUsize::new(0),
-        pending: AtomicUsize::new(0),
+        done: AtomicUsize::new(0),
         panicked: AtomicBool::new(false),
         active: AtomicBool::new(false),
         stop: AtomicBool::new(false),
@@ -121,6 +125,11 @@ impl<T> SendPtr<T> {
 /// Spins this many times between looks at the team's state before yielding the core.
 const SPINS_PER_YIELD: u32 = 1 << 14;
 
+/// [`Team::door`]: the helpers that joined the job (low bits), whether it is open, its number.
+const JOINED: usize = (1 << 15) - 1;
+const OPEN: usize = 1 << 15;
+const EPOCH_SHIFT: u32 = 16;
+
 impl Team {
     fn for_each(&self, tasks: usize, f: &(dyn Fn(usize) + Sync)) {
         // A region inside a task of another (on this thread) runs serially: the team is busy.
@@ -128,16 +137,20 @@ impl Team {
             return (0..tasks).for_each(f);
         }
         // SAFETY: the lifetime is erased only for the helpers' copy of the pointer; this function does
-        // not return before `pending` is zero, that is before every helper has stopped using it.
+        // not return before every helper that joined the job has finished with it, and the door is
+        // closed to the others first.
         let job: Job = unsafe { std::mem::transmute::<&(dyn Fn(usize) + Sync), Job>(f) };
         *self.job.lock().expect("team job lock") = Some(JobPtr(job));
         self.next.store(0, Ordering::Relaxed);
         self.tasks.store(tasks, Ordering::Relaxed);
-        self.pending.store(self.helpers, Ordering::Relaxed);
-        self.epoch.fetch_add(1, Ordering::Release);
+        self.done.store(0, Ordering::Relaxed);
+        let epoch = (self.door.load(Ordering::Relaxed) >> EPOCH_SHIFT) + 1;
+        self.door.store(epoch << EPOCH_SHIFT | OPEN, Ordering::Release);
         let mine = catch_unwind(AssertUnwindSafe(|| self.work(f)));
+        // Every task is taken: close the door and wait for those inside.
+        let joined = self.door.fetch_and(!OPEN, Ordering::AcqRel) & JOINED;
         let mut spins = 0u32;
-        while self.pending.load(Ordering::Acquire) != 0 {
+        while self.done.load(Ordering::Acquire) != joined {
             pause(&mut spins);
         }
         self.active.store(false, Ordering::Relaxed);
@@ -161,30 +174,38 @@ impl Team {
         }
     }
 
-    /// A helper's loop: wait for a new job, do its share, report, until the team stops.
+    /// A helper's loop: join each new job while its door is open, do a share, report, until the team
+    /// stops.
     fn serve(&self) {
         // A region inside one of this team's tasks runs serially here too, not on rayon's pool.
         CURRENT.set(Some(self as *const Team));
         let mut seen = 0;
         let mut spins = 0u32;
         loop {
-            let epoch = self.epoch.load(Ordering::Acquire);
-            if epoch == seen {
+            let door = self.door.load(Ordering::Acquire);
+            if door >> EPOCH_SHIFT == seen {
                 if self.stop.load(Ordering::Acquire) {
                     return;
                 }
                 pause(&mut spins);
                 continue;
             }
-            seen = epoch;
+            if door & OPEN == 0 {
+                seen = door >> EPOCH_SHIFT;
+                continue;
+            }
+            if self.door.compare_exchange_weak(door, door + 1, Ordering::AcqRel, Ordering::Relaxed).is_err() {
+                continue;
+            }
+            seen = door >> EPOCH_SHIFT;
             let JobPtr(job) =
                 self.job.lock().expect("team job lock").expect("a job is posted with its epoch");
-            // SAFETY: `for_each` keeps the closure alive until `pending` reaches zero below.
+            // SAFETY: `for_each` keeps the closure alive until `done` counts this helper, below.
             let f = unsafe { &*job };
             if catch_unwind(AssertUnwindSafe(|| self.work(f))).is_err() {
                 self.panicked.store(true, Ordering::Relaxed);
             }
-            self.pending.fetch_sub(1, Ordering::Release);
+            self.done.fetch_add(1, Ordering::Release);
         }
     }
 }
@@ -229,6 +250,24 @@ mod tests {
             hits.fetch_add(1, Ordering::Relaxed);
         });
         assert_eq!(hits.into_inner(), 7);
+    }
+
+    /// Many short regions race the helpers' joining against the caller's closing of the door.
+    #[test]
+    fn short_regions_in_quick_succession_run_every_task_once() {
+        for threads in [2, 3] {
+            let total = run(threads, || {
+                let sum = AtomicU64::new(0);
+                for round in 0..20_000u64 {
+                    for_each(1 + round as usize % 3, |i| {
+                        sum.fetch_add(i as u64 + 1, Ordering::Relaxed);
+                    });
+                }
+                sum.into_inner()
+            });
+            let want: u64 = (0..20_000u64).map(|r| (1..=1 + r % 3).sum::<u64>()).sum();
+            assert_eq!(total, want, "{threads} threads");
+        }
     }
 
     #[test]

@@ -67,8 +67,39 @@ pub struct Workspace {
     ff: Vec<f32>,
     /// Self-attention probabilities, `(heads, tokens, tokens)`.
     probs: Vec<f32>,
+    seed_memo: SeedMemo,
     /// One workspace per sample where a batch is split across threads.
     samples: Vec<Workspace>,
+}
+
+/// The seed embedding `seed·W_seed + b` last computed in a workspace, with what it was computed from.
+/// Every diffusion step of a window has the same seed, and its product is a matrix-vector one that
+/// streams the whole weight (7 MB at the published size) for one row: done once per window instead
+/// of once per step, with the same bits.
+#[derive(Default)]
+struct SeedMemo {
+    /// [`Denoiser::id`] of the network (0: none yet).
+    network: u64,
+    seed_bits: Vec<u32>,
+    embedding: Vec<f32>,
+}
+
+impl SeedMemo {
+    /// The embedding of `seed` on `network` into `dst`: the kept one, or `compute`d and kept.
+    fn embed(&mut self, network: u64, seed: &[f32], dst: &mut [f32], compute: impl FnOnce(&mut [f32])) {
+        let same_seed = || {
+            self.seed_bits.len() == seed.len()
+                && self.seed_bits.iter().zip(seed).all(|(b, v)| *b == v.to_bits())
+        };
+        if self.network == network && same_seed() {
+            dst.copy_from_slice(&self.embedding);
+            return;
+        }
+        compute(dst);
+        self.network = network;
+        self.seed_bits = seed.iter().map(|v| v.to_bits()).collect();
+        self.embedding = dst.to_vec();
+    }
 }
 
 fn grow(v: &mut Vec<f32>, n: usize) -> &mut [f32] {
@@ -81,15 +112,19 @@ fn grow(v: &mut Vec<f32>, n: usize) -> &mut [f32] {
 /// The network: weights plus the forward pass.
 pub struct Denoiser {
     /// Packed for inference by [`Denoiser::new`]: the products read each Linear's panels, so a weight
-    /// changed here afterwards must be packed again ([`Weights::pack`]).
+    /// changed here afterwards must be packed again ([`Weights::pack`]), and a [`Workspace`] used
+    /// before must not be used again (it keeps the seed embedding of the old weights).
     pub weights: Weights,
+    /// Unique in the process: what a workspace's seed embedding is kept for.
+    id: u64,
 }
 
 impl Denoiser {
     /// The network for inference: packs the weights ([`Weights::pack`]).
     pub fn new(mut weights: Weights) -> Self {
+        static NETWORKS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
         weights.pack();
-        Self { weights }
+        Self { weights, id: NETWORKS.fetch_add(1, std::sync::atomic::Ordering::Relaxed) }
     }
 
     /// Checks every input's length and value ranges against the configuration.
@@ -120,13 +155,14 @@ impl Denoiser {
         if inp.batch() > 1 {
             return self.forward_split(inp, uncond, ws, out);
         }
-        team::run(rayon::current_num_threads(), || self.forward_batch(inp, uncond, ws, out));
+        team::run(rayon::current_num_threads(), || self.forward_batch(inp, uncond, ws, out, None));
         Ok(())
     }
 
-    /// A batch as one serial pass per sample, the samples spread over a team of threads: they share no
-    /// work, so this scales without the synchronisation of splitting every product (the guidance pair
-    /// is the common batch of two).
+    /// A batch as one serial pass per sample, the samples spread over a team of threads, which scales
+    /// without the synchronisation of splitting every product (the guidance pair is the common batch
+    /// of two). Samples that differ only in their conditions (the guidance pair again) share their
+    /// frames' input products, computed once by the whole team.
     fn forward_split(
         &self,
         inp: &Inputs<'_>,
@@ -139,21 +175,34 @@ impl Denoiser {
         let mut samples: Vec<_> = out.chunks_mut(per_sample).zip(ws.samples.iter_mut()).collect();
         let threads = rayon::current_num_threads().min(inp.batch());
         team::run(threads, || {
+            let shared = same_frames(inp).then(|| {
+                let one = inp.sample(0);
+                let mut rows = vec![0.0; one.frames() * self.weights.fuse.d_in];
+                self.frame_inputs(&one, &mut rows);
+                rows
+            });
             // Each pass's own regions run serially: it is a task of the team.
             team::for_each_mut(&mut samples, |s, (o, w)| {
-                self.forward_batch(&inp.sample(s), &uncond[s..s + 1], w, o)
+                self.forward_batch(&inp.sample(s), &uncond[s..s + 1], w, o, shared.as_deref())
             })
         });
         Ok(())
     }
 
-    /// The pass over checked inputs.
-    fn forward_batch(&self, inp: &Inputs<'_>, uncond: &[bool], ws: &mut Workspace, out: &mut [f32]) {
+    /// The pass over checked inputs, given their [`Self::frame_inputs`] or not.
+    fn forward_batch(
+        &self,
+        inp: &Inputs<'_>,
+        uncond: &[bool],
+        ws: &mut Workspace,
+        out: &mut [f32],
+        frame_inputs: Option<&[f32]>,
+    ) {
         let n = &self.weights.config.network;
         let (b, f, d) = (inp.batch(), inp.frames(), n.latent);
         let tokens = f + 1;
         self.condition(inp, uncond, ws);
-        self.fused_input(inp, ws);
+        self.fused_input(inp, ws, frame_inputs);
         let w = &self.weights;
         let head = d / n.local_heads;
         let local = grow(&mut ws.local, b * f * d);
@@ -215,23 +264,39 @@ impl Denoiser {
                     l.apply(Mat::rows(x, 1, k, k), MatMut::rows(dst, 1, l.d_out, l.d_out))
                 };
                 one(&w.style, &style_of[s * styles..(s + 1) * styles], style, styles);
-                one(&w.seed, &seed_of[s * seed_in..(s + 1) * seed_in], seed, seed_in);
+                let seed_x = &seed_of[s * seed_in..(s + 1) * seed_in];
+                ws.seed_memo.embed(self.id, seed_x, seed, |dst| one(&w.seed, seed_x, dst, seed_in));
             }
             cond[s * d..(s + 1) * d].iter_mut().zip(&emb).for_each(|(c, e)| *c += e);
         }
     }
 
-    /// `[cond ‖ x_t·W_in ‖ audio·W_a (+ text·W_t)]` per frame into `ws.fused` `(B·F, 2·latent + audio latent)`.
-    fn fused_input(&self, inp: &Inputs<'_>, ws: &mut Workspace) {
+    /// `[cond ‖ x_t·W_in ‖ audio·W_a (+ text·W_t)]` per frame into `ws.fused` `(B·F, 2·latent + audio latent)`;
+    /// the columns after the condition copied from `frame_inputs` where given ([`Self::frame_inputs`]
+    /// of the same inputs).
+    fn fused_input(&self, inp: &Inputs<'_>, ws: &mut Workspace, frame_inputs: Option<&[f32]>) {
+        let (b, f, d) = (inp.batch(), inp.frames(), self.weights.config.network.latent);
+        let width = self.weights.fuse.d_in;
+        let fused = grow(&mut ws.fused, b * f * width);
+        match frame_inputs {
+            Some(rows) => fused.copy_from_slice(rows),
+            None => self.frame_inputs(inp, fused),
+        }
+        for (s, sample) in fused.chunks_exact_mut(f * width).enumerate() {
+            for row in sample.chunks_exact_mut(width) {
+                row[..d].copy_from_slice(&ws.cond[s * d..(s + 1) * d]);
+            }
+        }
+    }
+
+    /// `[· ‖ x_t·W_in ‖ audio·W_a (+ text·W_t)]` per frame into `fused` `(B·F, 2·latent + audio latent)`,
+    /// the condition's columns left as they are.
+    fn frame_inputs(&self, inp: &Inputs<'_>, fused: &mut [f32]) {
         let w = &self.weights;
         let n = &w.config.network;
         let (b, f, d, a) = (inp.batch(), inp.frames(), n.latent, n.audio_latent);
         let width = w.fuse.d_in;
-        let fused = grow(&mut ws.fused, b * f * width);
         for s in 0..b {
-            for r in 0..f {
-                fused[(s * f + r) * width..][..d].copy_from_slice(&ws.cond[s * d..(s + 1) * d]);
-            }
             let x = inp.x.item(s).data();
             let x_frames = Mat { data: x, rows: f, cols: n.features, rs: 1, cs: f };
             w.input.apply(x_frames, MatMut::rows(&mut fused[s * f * width + d..], f, d, width));
@@ -322,9 +387,89 @@ pub(crate) fn check_inputs(c: &ModelConfig, inp: &Inputs<'_>) -> Result<()> {
     Ok(())
 }
 
+/// Whether every sample has the first one's x_t, audio and words, bit for bit (the guidance pair).
+fn same_frames(inp: &Inputs<'_>) -> bool {
+    fn same(all: &[f32], batch: usize) -> bool {
+        let (first, rest) = all.split_at(all.len() / batch);
+        // Compared in chunks, each without an early exit, so that the comparison vectorises.
+        rest.chunks_exact(first.len()).all(|other| {
+            other
+                .chunks(64)
+                .zip(first.chunks(64))
+                .all(|(o, f)| o.iter().zip(f).fold(true, |same, (a, b)| same & (a.to_bits() == b.to_bits())))
+        })
+    }
+    let b = inp.batch();
+    same(inp.x.data(), b) && same(inp.audio.data(), b) && inp.text.is_none_or(|t| same(t.data(), b))
+}
+
 /// `sum = x + y·W + b` (the residual branch before a LayerNorm).
 fn residual(sum: &mut [f32], x: &[f32], lin: &Linear, y: &[f32]) {
     let rows = x.len() / lin.d_out;
     sum.copy_from_slice(x);
     lin.apply_add(Mat::rows(y, rows, lin.d_in, lin.d_in), MatMut::rows(sum, rows, lin.d_out, lin.d_out));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{init::tests::tiny, Variant};
+
+    /// x̂0 of `net` for a batch of `seeds.len()` samples with one x_t and audio (as a guidance pair: the
+    /// second one unconditional), at step `t`.
+    fn predict(net: &Denoiser, seeds: &[&[f32]], t: i64, ws: &mut Workspace) -> Vec<f32> {
+        let (c, b) = (&net.weights.config, seeds.len());
+        let n = &c.network;
+        let x: Vec<f32> =
+            (0..n.features * n.frames).map(|i| (i as f32 * 0.1).sin()).collect::<Vec<_>>().repeat(b);
+        let seed = seeds.concat();
+        let style: Vec<f32> = (0..b * c.styles()).map(|i| (i % c.styles() == 2) as u8 as f32).collect();
+        let audio = (0..n.frames * c.audio.dim).map(|i| (i as f32 * 0.3).cos()).collect::<Vec<_>>().repeat(b);
+        let t = vec![t; b];
+        let inp = Inputs {
+            x: View::new("x", &x, [b, n.features, 1, n.frames]).unwrap(),
+            t: View::new("t", &t, [b]).unwrap(),
+            seed: View::new("seed", &seed, [b, n.features, 1, n.seed_frames]).unwrap(),
+            style: View::new("style", &style, [b, c.styles()]).unwrap(),
+            audio: View::new("audio", &audio, [b, n.frames, c.audio.dim]).unwrap(),
+            text: None,
+            mask_local: None,
+        };
+        let uncond: Vec<bool> = (0..b).map(|s| s == 1).collect();
+        let mut out = vec![0.0; x.len()];
+        net.forward(&inp, &uncond, ws, &mut out).unwrap();
+        out
+    }
+
+    /// The pair shares its frames' input products and the conditioned sample keeps its seed embedding
+    /// between calls: neither may change a bit.
+    #[test]
+    fn a_workspace_kept_across_steps_seeds_and_networks_gives_what_a_fresh_one_does() {
+        let config = tiny(Variant::Dsg);
+        let nets = [1, 2].map(|seed| Denoiser::new(Weights::init(config.clone(), seed)));
+        let n = &config.network;
+        let seed_of =
+            |k: f32| -> Vec<f32> { (0..n.features * n.seed_frames).map(|i| (i as f32 * k).sin()).collect() };
+        let (one, two) = (seed_of(0.7), seed_of(1.3));
+        for batch in [1, 2] {
+            let mut kept = Workspace::default();
+            let mut previous: Option<Vec<f32>> = None;
+            // Each call changes one thing: the step (the seed embedding is reused), the seed, the network.
+            for (net, seed, t) in [(0, &one, 3), (0, &one, 900), (0, &two, 900), (1, &two, 900)] {
+                let seeds = vec![&seed[..]; batch];
+                let got = predict(&nets[net], &seeds, t, &mut kept);
+                let fresh = predict(&nets[net], &seeds, t, &mut Workspace::default());
+                let alone = predict(&nets[net], &seeds[..1], t, &mut Workspace::default());
+                let bits = |v: &[f32]| v.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&got), bits(&fresh), "batch {batch}, net {net}, t {t}");
+                assert_eq!(bits(&got[..alone.len()]), bits(&alone), "batch {batch}: the pair's first sample");
+                assert_ne!(
+                    previous.as_ref(),
+                    Some(&got),
+                    "the change made no difference: the test proves nothing"
+                );
+                previous = Some(got);
+            }
+        }
+    }
 }

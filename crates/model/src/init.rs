@@ -143,11 +143,11 @@ impl Weights {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::{Variant, Workspace};
 
-    fn tiny(variant: Variant) -> ModelConfig {
+    pub(crate) fn tiny(variant: Variant) -> ModelConfig {
         let mut c = ModelConfig::published(variant);
         let n = &mut c.network;
         (n.features, n.latent, n.layers, n.heads, n.ff, n.seed_frames) = (12, 16, 2, 2, 32, 4);
