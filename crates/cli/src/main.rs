@@ -119,12 +119,21 @@ fn as_flags(err: &anyhow::Error) -> String {
     let parts: Vec<String> = err
         .chain()
         .map(|e| match resolved_by(e) {
-            _ if setting(e) => format!("--{e}"),
+            _ if setting(e) => as_flag(&e.to_string()),
             Some(flag) => format!("{e} (see --{flag})"),
             None => e.to_string(),
         })
         .collect();
     parts.join(": ")
+}
+
+/// A setting's error (`speech_guidance: 2 needs …`) with the setting spelt as its flag
+/// (`--speech-guidance: 2 needs …`).
+fn as_flag(message: &str) -> String {
+    match message.split_once([' ', ':']) {
+        Some((name, _)) => format!("--{}{}", name.replace('_', "-"), &message[name.len()..]),
+        None => format!("--{message}"),
+    }
 }
 
 /// `ohgesture … --json | head` ends quietly when the reader closes the pipe, as Unix tools do (Rust

@@ -86,6 +86,10 @@ fn mismatched_inputs_are_clear_errors_and_leave_no_file() {
     assert!(String::from_utf8_lossy(&run.stderr).contains("error: --steps 0: expected 1 to "));
     let run = generate(&ckpt, &stats, &audio, &out, &["--eta", "2"]);
     assert!(String::from_utf8_lossy(&run.stderr).contains("error: --eta 2: expected a number from 0 to 1"));
+    let run = generate(&ckpt, &stats, &audio, &out, &["--speech-guidance", "2"]);
+    assert!(
+        String::from_utf8_lossy(&run.stderr).contains("error: --speech-guidance: 2 needs a network trained")
+    );
     assert!(!out.exists());
 }
 

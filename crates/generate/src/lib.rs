@@ -102,13 +102,14 @@ pub enum Error {
 }
 
 impl Error {
-    /// The setting at fault when the caller gave a bad one (`steps`, `eta`, `emotion`, `intensity`):
-    /// the message then starts with its name, for the command line to show as a flag and the service
-    /// as a field.
+    /// The setting at fault when the caller gave a bad one (`steps`, `eta`, `emotion`, `intensity`,
+    /// `guidance`, `speech_guidance`): the message then starts with its name, for the command line to
+    /// show as a flag and the service as a field.
     pub fn setting(&self) -> Option<&'static str> {
         match self {
             Error::Diffusion(e) => Some(e.setting()),
             Error::Emotion(e) => Some(e.setting()),
+            Error::Input { name: name @ ("guidance" | "speech_guidance"), .. } => Some(name),
             _ => None,
         }
     }

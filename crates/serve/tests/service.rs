@@ -149,6 +149,8 @@ async fn bad_requests_get_the_right_status_and_a_message() {
         (form(1.0, &[("intensity", "NaN")]), "intensity"),
         (form(1.0, &[("steps", "0")]), "steps"),
         (form(1.0, &[("sampler", "euler")]), "sampler"),
+        // The test network never learnt the null speech, so speech guidance is refused.
+        (form(1.0, &[("speech_guidance", "2")]), "speech_guidance"),
     ];
     for (form, field) in fields {
         let body: Value = server.generate(form).await.json().await.unwrap();
