@@ -133,6 +133,15 @@ pub struct Ops<'a> {
 #[cfg(target_arch = "x86_64")]
 const PACK_ROWS: usize = 48;
 
+#[cfg(target_arch = "x86_64")]
+thread_local! {
+    /// The panels into which this thread packs the right operands of its products, kept between calls:
+    /// a training step packs its activations and its weights' transposes tens of times, and a fresh
+    /// buffer each time cost its allocation, zeroing and page faults (13 % of a step of the demo's
+    /// network on a Zen 3).
+    static PACKED_HERE: std::cell::Cell<Option<Panels>> = const { std::cell::Cell::new(None) };
+}
+
 /// Multiply-adds below which a product runs on the calling thread.
 const PARALLEL_WORK: usize = 1 << 20;
 
@@ -162,7 +171,7 @@ pub fn product_on(isa: Isa, dst: MatMut<'_>, a: Mat<'_>, w: Weight<'_>, ops: Ops
     let parallel = dst.rows * dst.cols * a.cols >= PARALLEL_WORK;
     #[cfg(target_arch = "x86_64")]
     if isa.has_tiles() && dst.cs == 1 {
-        let packed_here;
+        let mut scratch = None;
         let right = match w.packed {
             Some((panels, first)) => {
                 let fits = panels.rows == b.rows && first * PANEL + b.cols <= panels.cols;
@@ -175,11 +184,18 @@ pub fn product_on(isa: Isa, dst: MatMut<'_>, a: Mat<'_>, w: Weight<'_>, ops: Ops
             }
             None if b.cs == 1 && dst.rows < PACK_ROWS => tiles::Right::in_place(b),
             None => {
-                packed_here = Panels::pack(b);
-                tiles::Right::packed(&packed_here, 0)
+                // Empty panels where a product on this thread is already using the kept ones.
+                let kept = PACKED_HERE.take().unwrap_or_else(|| Panels::pack(Mat::rows(&[], 0, 0, 0)));
+                let panels = scratch.insert(kept);
+                panels.pack_into(b);
+                tiles::Right::packed(panels, 0)
             }
         };
-        return tiles::product(isa, dst, a, right, ops, parallel);
+        tiles::product(isa, dst, a, right, ops, parallel);
+        if let Some(panels) = scratch {
+            PACKED_HERE.set(Some(panels));
+        }
+        return;
     }
     gemm::product(dst, a, b, ops, parallel)
 }

@@ -2,6 +2,9 @@
 
 use crate::Mat;
 
+/// Elements from which panels are packed in parallel.
+const PARALLEL_LEN: usize = 1 << 16;
+
 /// Columns per packed panel: one AVX-512 tile, two AVX2 tiles side by side.
 pub const PANEL: usize = 32;
 
@@ -18,12 +21,24 @@ pub struct Panels {
 
 impl Panels {
     pub fn pack(b: Mat<'_>) -> Self {
+        let mut out = Self { rows: 0, cols: 0, buf: Vec::new(), offset: 0 };
+        out.pack_into(b);
+        out
+    }
+
+    /// Packs `b` into these panels, reusing their buffer (it only grows): what a product that packs its
+    /// right operand on every call uses, so that it neither allocates nor zeroes a fresh buffer each time.
+    pub fn pack_into(&mut self, b: Mat<'_>) {
         let panels = b.cols.div_ceil(PANEL);
-        let mut out = Self::zeros(b.rows, b.cols);
-        let dst = &mut out.buf[out.offset..];
-        for p in 0..panels {
+        let len = b.rows * panels * PANEL;
+        if self.buf.len() < len + 15 {
+            self.buf = vec![0.0f32; len + 15];
+        }
+        (self.rows, self.cols) = (b.rows, b.cols);
+        self.offset = (16 - (self.buf.as_ptr() as usize % 64) / 4) % 16;
+        let dst = &mut self.buf[self.offset..][..len];
+        let pack = |p: usize, panel: &mut [f32]| {
             let width = PANEL.min(b.cols - p * PANEL);
-            let panel = &mut dst[p * b.rows * PANEL..][..b.rows * PANEL];
             let first = p * PANEL * b.cs;
             // Read along the source's contiguous axis (a transposed PyTorch weight has unit row stride).
             if b.cs == 1 {
@@ -38,15 +53,17 @@ impl Panels {
                     }
                 }
             }
+            if width < PANEL {
+                panel.chunks_exact_mut(PANEL).for_each(|row| row[width..].fill(0.0));
+            }
+        };
+        let panel_len = (b.rows * PANEL).max(1);
+        // A training step packs activations of megabytes: on one thread, the others would wait.
+        if len >= PARALLEL_LEN && panels > 1 {
+            crate::team::for_each_chunk_mut(dst, panel_len, pack);
+        } else {
+            dst.chunks_exact_mut(panel_len).enumerate().for_each(|(p, panel)| pack(p, panel));
         }
-        out
-    }
-
-    fn zeros(rows: usize, cols: usize) -> Self {
-        let len = rows * cols.div_ceil(PANEL) * PANEL;
-        let buf = vec![0.0f32; len + 15];
-        let offset = (16 - (buf.as_ptr() as usize % 64) / 4) % 16;
-        Self { rows, cols, buf, offset }
     }
 
     /// The panels, one after another.
@@ -58,9 +75,41 @@ impl Panels {
 impl Clone for Panels {
     /// A copy on its own cache-line boundary.
     fn clone(&self) -> Self {
-        let mut out = Self::zeros(self.rows, self.cols);
-        let offset = out.offset;
-        out.buf[offset..offset + self.as_slice().len()].copy_from_slice(self.as_slice());
+        let panels = self.as_slice();
+        let buf = vec![0.0f32; panels.len() + 15];
+        let offset = (16 - (buf.as_ptr() as usize % 64) / 4) % 16;
+        let mut out = Self { rows: self.rows, cols: self.cols, buf, offset };
+        out.buf[offset..][..panels.len()].copy_from_slice(panels);
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Element (r, c) of packed panels, or of their zero padding past `cols`.
+    fn at(p: &Panels, r: usize, c: usize) -> f32 {
+        p.as_slice()[(c / PANEL) * p.rows * PANEL + r * PANEL + c % PANEL]
+    }
+
+    #[test]
+    fn panels_packed_into_a_used_buffer_equal_fresh_ones() {
+        // Large enough to pack in parallel, then a transposed view with a partial last panel.
+        let big: Vec<f32> = (0..300 * 301).map(|i| i as f32).collect();
+        let big_mat = Mat::rows(&big, 300, 300, 301);
+        let mut panels = Panels::pack(big_mat);
+        assert_eq!(at(&panels, 299, 299), big[299 * 301 + 299]);
+        assert_eq!(at(&panels, 7, 301), 0.0, "padding");
+        let small: Vec<f32> = (0..40 * 37).map(|i| -(i as f32)).collect();
+        let small_t = Mat::rows(&small, 40, 37, 37).t();
+        panels.pack_into(small_t);
+        assert_eq!(panels.as_slice(), Panels::pack(small_t).as_slice());
+        assert_eq!((panels.rows, panels.cols), (37, 40));
+        for (r, c) in [(0, 0), (36, 39), (5, 33)] {
+            assert_eq!(at(&panels, r, c), small[c * 37 + r]);
+        }
+        assert!((40..2 * PANEL).all(|c| at(&panels, 3, c) == 0.0), "stale values left in the padding");
+        assert_eq!(panels.as_slice().as_ptr() as usize % 64, 0);
     }
 }

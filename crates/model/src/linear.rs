@@ -11,10 +11,14 @@ impl Linear {
 
     /// Packs the weight into [`Panels`] for the tiled products of inference, where this process's
     /// kernels have tiles ([`Isa::has_tiles`]). The panels are a copy: a `w` changed afterwards
-    /// (training) must be packed again.
+    /// (training) must be packed again, which reuses their buffer.
     pub fn pack(&mut self) {
         if Isa::current().has_tiles() {
-            self.panels = Some(Panels::pack(self.w_mat()));
+            let w = Mat::rows(&self.w, self.d_in, self.d_out, self.ld);
+            match &mut self.panels {
+                Some(panels) => panels.pack_into(w),
+                None => self.panels = Some(Panels::pack(w)),
+            }
         }
     }
 

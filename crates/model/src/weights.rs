@@ -17,7 +17,8 @@ pub struct Linear {
     pub ld: usize,
     pub w: Vec<f32>,
     pub b: Vec<f32>,
-    /// `w` packed for inference by [`Linear::pack`]; `None` where `w` changes (training).
+    /// `w` packed by [`Linear::pack`] for the tiled products (inference packs once; training before each
+    /// step's forward pass); `None` where it is not.
     pub panels: Option<Panels>,
 }
 

@@ -26,6 +26,8 @@ pub struct Scratch {
     dfused: Vec<f32>,
     dcond: Vec<f32>,
     dsmall: Vec<f32>,
+    /// dL/dx̂0 with a zero row at each condition token, `(B·tokens, features)`.
+    dy: Vec<f32>,
 }
 
 /// Writes into `grads` the gradient of the loss whose derivative with respect to x̂0 is `d_out`
@@ -43,15 +45,19 @@ pub fn backward(
     let tokens = f + 1;
     let rows = b * tokens;
     zero(grads);
-    // Output projection, from the frame tokens of the last layer.
+    // Output projection, over every token row of the last layer with a zero dL/dx̂0 in each condition
+    // token's row: dW, db and dh are the frame rows' alone (bit for bit), in one product each rather
+    // than one per sample (whose 88-row products ran at half the tiles' speed).
+    let per = n.features;
+    let dy = grow(&mut sc.dy, rows * per);
+    team::for_each_chunk_mut(dy, tokens * per, |s, dy| {
+        dy[..per].fill(0.0);
+        dy[per..].copy_from_slice(&d_out[s * f * per..(s + 1) * f * per]);
+    });
+    let dy = Mat::rows(dy, rows, per, per);
+    linear_grad(Mat::rows(&tape.hidden[n.layers], rows, d, d), dy, &mut grads.output);
     let dh = grow(&mut sc.dh, rows * d);
-    dh.fill(0.0);
-    for s in 0..b {
-        let seq = Mat::rows(&tape.hidden[n.layers][(s * tokens + 1) * d..], f, d, d);
-        let dy = Mat::rows(&d_out[s * f * n.features..], f, n.features, n.features);
-        linear_grad(seq, dy, &mut grads.output);
-        linear_back(&w.output, dy, MatMut::rows(&mut dh[(s * tokens + 1) * d..], f, d, d), false);
-    }
+    linear_back(&w.output, dy, MatMut::rows(dh, rows, d, d), false);
     for l in (0..n.layers).rev() {
         encoder_layer_back(w, tape, l, rows, grads, sc);
     }

@@ -37,22 +37,30 @@ pub fn linear_back(lin: &Linear, dy: Mat<'_>, dx: MatMut<'_>, accumulate: bool) 
     matmul(dx, dy, w_t(lin), accumulate);
 }
 
-/// `sums[c] += Σ_r m[r, c]`, rows in order.
+/// Columns of a column sum per parallel task: each sums its columns over every row, in row order, so
+/// the result does not depend on the thread count.
+const SUM_COLUMNS: usize = 32;
+
+/// `sums[c] += Σ_r m[r, c]`, rows in order, in parallel blocks of columns.
 pub fn add_column_sums(sums: &mut [f32], m: Mat<'_>) {
-    for r in 0..m.rows {
-        if m.cs == 1 {
-            let row = &m.data[r * m.rs..r * m.rs + m.cols];
-            sums.iter_mut().zip(row).for_each(|(s, v)| *s += v);
-        } else {
-            for (c, s) in sums.iter_mut().enumerate() {
-                *s += m.data[r * m.rs + c * m.cs];
+    model::team::for_each_chunk_mut(sums, SUM_COLUMNS, |block, sums| {
+        let (first, cols) = (block * SUM_COLUMNS, sums.len());
+        for r in 0..m.rows {
+            let row = r * m.rs + first * m.cs;
+            if m.cs == 1 {
+                sums.iter_mut().zip(&m.data[row..row + cols]).for_each(|(s, v)| *s += v);
+            } else {
+                sums.iter_mut().enumerate().for_each(|(c, s)| *s += m.data[row + c * m.cs]);
             }
         }
-    }
+    })
 }
 
+/// Rows of a LayerNorm per parallel task.
+const NORM_ROWS: usize = 64;
+
 /// LayerNorm of each `width`-wide row of `x` into `out`, saving `x̂ = (x − mean)·rstd` and `rstd` for the
-/// backward pass. Same arithmetic, in the same order, as `kernels::layer_norm`.
+/// backward pass, in parallel blocks of rows. Same arithmetic, in the same order, as `kernels::layer_norm`.
 pub fn layer_norm_saved(
     x: &[f32],
     width: usize,
@@ -62,22 +70,32 @@ pub fn layer_norm_saved(
     rstd: &mut [f32],
     out: &mut [f32],
 ) {
-    let rows = x.chunks_exact(width).zip(xhat.chunks_exact_mut(width)).zip(out.chunks_exact_mut(width));
-    for (((row, xh), o), r) in rows.zip(rstd.iter_mut()) {
-        let (mean, var) = row_moments(row);
-        let inv = 1.0 / (var + eps).sqrt();
-        *r = inv;
-        for ((((v, xh), o), g), b) in
-            row.iter().zip(xh.iter_mut()).zip(o.iter_mut()).zip(&norm.gamma).zip(&norm.beta)
-        {
-            *xh = (*v - mean) * inv;
-            *o = *xh * g + b;
+    let block = NORM_ROWS * width;
+    let mut blocks: Vec<_> = x
+        .chunks(block)
+        .zip(xhat.chunks_mut(block))
+        .zip(out.chunks_mut(block))
+        .zip(rstd.chunks_mut(NORM_ROWS))
+        .collect();
+    model::team::for_each_mut(&mut blocks, |_, (((x, xhat), out), rstd)| {
+        let rows = x.chunks_exact(width).zip(xhat.chunks_exact_mut(width)).zip(out.chunks_exact_mut(width));
+        for (((row, xh), o), r) in rows.zip(rstd.iter_mut()) {
+            let (mean, var) = row_moments(row);
+            let inv = 1.0 / (var + eps).sqrt();
+            *r = inv;
+            for ((((v, xh), o), g), b) in
+                row.iter().zip(xh.iter_mut()).zip(o.iter_mut()).zip(&norm.gamma).zip(&norm.beta)
+            {
+                *xh = (*v - mean) * inv;
+                *o = *xh * g + b;
+            }
         }
-    }
+    });
 }
 
-/// Backward of [`layer_norm_saved`]: `dx = rstd·(dx̂ − mean(dx̂) − x̂·mean(dx̂·x̂))` with `dx̂ = dy·γ`, and
-/// `dγ += Σ dy·x̂`, `dβ += Σ dy` (rows in order). Sums are accumulated in f64.
+/// Backward of [`layer_norm_saved`]: `dx = rstd·(dx̂ − mean(dx̂) − x̂·mean(dx̂·x̂))` with `dx̂ = dy·γ` (rows
+/// in parallel blocks; the means accumulated in f64), and `dγ += Σ dy·x̂`, `dβ += Σ dy` (columns in
+/// parallel blocks, each summed over the rows in order).
 pub fn layer_norm_back(
     dy: &[f32],
     xhat: &[f32],
@@ -87,21 +105,40 @@ pub fn layer_norm_back(
     dx: &mut [f32],
 ) {
     let width = norm.gamma.len();
-    let rows = dy.chunks_exact(width).zip(xhat.chunks_exact(width)).zip(dx.chunks_exact_mut(width));
-    for (((dy, xh), dx), &r) in rows.zip(rstd) {
-        let (mut mean_d, mut mean_dx) = (0.0f64, 0.0f64);
-        for ((&g, &y), &x) in norm.gamma.iter().zip(dy).zip(xh) {
-            let dxh = (y * g) as f64;
-            mean_d += dxh;
-            mean_dx += dxh * x as f64;
+    let block = NORM_ROWS * width;
+    let mut blocks: Vec<_> = dy
+        .chunks(block)
+        .zip(xhat.chunks(block))
+        .zip(dx.chunks_mut(block))
+        .zip(rstd.chunks(NORM_ROWS))
+        .collect();
+    model::team::for_each_mut(&mut blocks, |_, (((dy, xh), dx), rstd)| {
+        let rows = dy.chunks_exact(width).zip(xh.chunks_exact(width)).zip(dx.chunks_exact_mut(width));
+        for (((dy, xh), dx), &r) in rows.zip(*rstd) {
+            let (mut mean_d, mut mean_dx) = (0.0f64, 0.0f64);
+            for ((&g, &y), &x) in norm.gamma.iter().zip(dy).zip(xh) {
+                let dxh = (y * g) as f64;
+                mean_d += dxh;
+                mean_dx += dxh * x as f64;
+            }
+            let (mean_d, mean_dx) = ((mean_d / width as f64) as f32, (mean_dx / width as f64) as f32);
+            for (((&y, &x), d), &g) in dy.iter().zip(xh).zip(dx.iter_mut()).zip(&norm.gamma) {
+                *d = r * (y * g - mean_d - x * mean_dx);
+            }
         }
-        let (mean_d, mean_dx) = ((mean_d / width as f64) as f32, (mean_dx / width as f64) as f32);
-        for (c, ((&y, &x), d)) in dy.iter().zip(xh).zip(dx.iter_mut()).enumerate() {
-            *d = r * (y * norm.gamma[c] - mean_d - x * mean_dx);
-            grad.gamma[c] += y * x;
-            grad.beta[c] += y;
+    });
+    let mut columns: Vec<_> =
+        grad.gamma.chunks_mut(SUM_COLUMNS).zip(grad.beta.chunks_mut(SUM_COLUMNS)).collect();
+    model::team::for_each_mut(&mut columns, |block, (gamma, beta)| {
+        let first = block * SUM_COLUMNS;
+        for (dy, xh) in dy.chunks_exact(width).zip(xhat.chunks_exact(width)) {
+            let (dy, xh) = (&dy[first..first + gamma.len()], &xh[first..first + gamma.len()]);
+            for (((g, b), &y), &x) in gamma.iter_mut().zip(beta.iter_mut()).zip(dy).zip(xh) {
+                *g += y * x;
+                *b += y;
+            }
         }
-    }
+    });
 }
 
 /// `d *= GELU'(x)` element-wise for the exact (erf) GELU: `Φ(x) + x·φ(x)`, in parallel blocks
@@ -151,6 +188,21 @@ mod tests {
                 back(&[x], &mut d);
                 assert!((d[0] as f64 - want).abs() < 1e-3, "x {x}: {} vs {want}", d[0]);
             }
+        }
+    }
+
+    #[test]
+    fn column_sums_in_blocks_equal_row_order_sums() {
+        let (rows, cols) = (5, 70);
+        let m: Vec<f32> = (0..rows * cols).map(|i| ((i * 37) % 101) as f32 * 0.013 - 0.6).collect();
+        let want: Vec<f32> = (0..cols).map(|c| (0..rows).fold(1.0, |s, r| s + m[r * cols + c])).collect();
+        // The same matrix stored column by column: a view with a column stride.
+        let by_columns: Vec<f32> = (0..cols * rows).map(|i| m[(i % rows) * cols + i / rows]).collect();
+        let strided = Mat { data: &by_columns, rows, cols, rs: 1, cs: rows };
+        for view in [Mat::rows(&m, rows, cols, cols), strided] {
+            let mut sums = vec![1.0; cols];
+            model::team::run(2, || add_column_sums(&mut sums, view));
+            assert_eq!(sums, want);
         }
     }
 

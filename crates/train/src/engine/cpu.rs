@@ -33,6 +33,9 @@ impl Cpu {
 
     /// The loss of `batch`, its forward pass recorded on the tape and its gradient in `d_out`.
     fn record(&mut self, batch: &Batch<'_>, x0: &[f32]) -> f64 {
+        // The forward's products read the weights from panels packed once a step (as inference does),
+        // not from a copy made in every product: the output layer alone runs once per sample.
+        self.weights.pack();
         let out = self.tape.forward(&self.weights, batch);
         self.d_out.resize(out.len(), 0.0);
         let windows = batch.batch / self.objective.copies();
