@@ -148,6 +148,15 @@ vectorised_fn! {
     }
 }
 
+vectorised_fn! {
+    /// [`softmax`] of `row · scale` in place (each product rounded first, as a separate pass would),
+    /// in one vectorised pass.
+    pub fn softmax_scaled(row: &mut [f32], scale: f32) {
+        row.iter_mut().for_each(|v| *v *= scale);
+        softmax_lanes(row)
+    }
+}
+
 /// [`softmax`] for the body of a [`vectorised_fn`].
 #[inline(always)]
 pub fn softmax_lanes(row: &mut [f32]) {
@@ -204,5 +213,20 @@ mod tests {
         layer_norm(&mut x, 4, &[2.0; 4], &[1.0; 4], 0.0);
         let inv = 1.0 / 1.25f32.sqrt();
         assert!((x[0] - (1.0 - 1.5 * inv * 2.0)).abs() < 1e-6, "{x:?}");
+    }
+
+    #[test]
+    fn softmax_scaled_is_scale_then_softmax_bit_for_bit() {
+        // 37 elements: whole vectors and a remainder on every path.
+        let logits: Vec<f32> = (0..37).map(|i| ((i * 7919) % 101) as f32 * 0.173 - 8.0).collect();
+        let scale = 0.125f32.sqrt();
+        let mut fused = logits.clone();
+        softmax_scaled(&mut fused, scale);
+        let mut two_pass: Vec<f32> = logits.iter().map(|v| v * scale).collect();
+        softmax(&mut two_pass);
+        assert_eq!(
+            fused.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            two_pass.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
     }
 }

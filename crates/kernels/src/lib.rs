@@ -24,7 +24,7 @@ mod tiles;
 
 pub use elementwise::{
     dot, erf, exp_nonpositive, gelu, gelu_scalar, layer_norm, row_moments, silu, softmax, softmax_lanes,
-    sum_lanes,
+    softmax_scaled, sum_lanes,
 };
 pub use isa::Isa;
 pub use panels::{Panels, PANEL};

@@ -1,7 +1,7 @@
 //! The position-dependent parts of the network: the rotary rotation, the causal local attention
 //! (PEERS.md §A.5–A.6) and the transformer's multi-head self-attention.
 
-use crate::kernels::{dot, matmul, softmax, softmax_lanes, vectorised_fn, Mat, MatMut};
+use crate::kernels::{dot, matmul, softmax_lanes, softmax_scaled, vectorised_fn, Mat, MatMut};
 use crate::team::for_each_chunk_mut;
 
 /// GPT-NeoX "rotate-half" rotary rotation of every `head`-wide slice of each `width`-wide token row, the
@@ -135,10 +135,7 @@ pub fn self_attention(qkv: &[f32], out: &mut [f32], probs: &mut [f32], width: us
         let q = Mat::rows(&qkv[h * head..], tokens, head, 3 * width);
         let k_t = Mat { data: &qkv[width + h * head..], rows: head, cols: tokens, rs: 1, cs: 3 * width };
         matmul(MatMut::rows(p, tokens, tokens, tokens), q, k_t, false);
-        for row in p.chunks_exact_mut(tokens) {
-            row.iter_mut().for_each(|v| *v *= scale);
-            softmax(row);
-        }
+        p.chunks_exact_mut(tokens).for_each(|row| softmax_scaled(row, scale));
     });
     // Each head's output columns are interleaved with the others' in `out`: gather them per head first.
     let mut per_head = vec![0.0f32; heads * tokens * head];

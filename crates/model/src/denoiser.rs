@@ -80,24 +80,20 @@ pub struct Workspace {
 struct SeedMemo {
     /// [`Denoiser::id`] of the network (0: none yet).
     network: u64,
-    seed_bits: Vec<u32>,
+    seed: Vec<f32>,
     embedding: Vec<f32>,
 }
 
 impl SeedMemo {
     /// The embedding of `seed` on `network` into `dst`: the kept one, or `compute`d and kept.
     fn embed(&mut self, network: u64, seed: &[f32], dst: &mut [f32], compute: impl FnOnce(&mut [f32])) {
-        let same_seed = || {
-            self.seed_bits.len() == seed.len()
-                && self.seed_bits.iter().zip(seed).all(|(b, v)| *b == v.to_bits())
-        };
-        if self.network == network && same_seed() {
+        if self.network == network && same_bits(&self.seed, seed) {
             dst.copy_from_slice(&self.embedding);
             return;
         }
         compute(dst);
         self.network = network;
-        self.seed_bits = seed.iter().map(|v| v.to_bits()).collect();
+        self.seed = seed.to_vec();
         self.embedding = dst.to_vec();
     }
 }
@@ -387,17 +383,20 @@ pub(crate) fn check_inputs(c: &ModelConfig, inp: &Inputs<'_>) -> Result<()> {
     Ok(())
 }
 
+/// Whether `a` and `b` hold the same bits (a NaN equals itself, −0 differs from +0). Compared in
+/// chunks, each without an early exit, so that the comparison vectorises.
+fn same_bits(a: &[f32], b: &[f32]) -> bool {
+    a.len() == b.len()
+        && a.chunks(64)
+            .zip(b.chunks(64))
+            .all(|(x, y)| x.iter().zip(y).fold(true, |same, (p, q)| same & (p.to_bits() == q.to_bits())))
+}
+
 /// Whether every sample has the first one's x_t, audio and words, bit for bit (the guidance pair).
 fn same_frames(inp: &Inputs<'_>) -> bool {
     fn same(all: &[f32], batch: usize) -> bool {
         let (first, rest) = all.split_at(all.len() / batch);
-        // Compared in chunks, each without an early exit, so that the comparison vectorises.
-        rest.chunks_exact(first.len()).all(|other| {
-            other
-                .chunks(64)
-                .zip(first.chunks(64))
-                .all(|(o, f)| o.iter().zip(f).fold(true, |same, (a, b)| same & (a.to_bits() == b.to_bits())))
-        })
+        rest.chunks_exact(first.len()).all(|other| same_bits(other, first))
     }
     let b = inp.batch();
     same(inp.x.data(), b) && same(inp.audio.data(), b) && inp.text.is_none_or(|t| same(t.data(), b))
