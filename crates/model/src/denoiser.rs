@@ -68,6 +68,8 @@ pub struct Workspace {
     /// Self-attention probabilities, `(heads, tokens, tokens)`.
     probs: Vec<f32>,
     seed_memo: SeedMemo,
+    /// A split batch's shared frame inputs ([`Denoiser::frame_inputs`] of its first sample).
+    shared_frames: Vec<f32>,
     /// One workspace per sample where a batch is split across threads.
     samples: Vec<Workspace>,
 }
@@ -169,17 +171,18 @@ impl Denoiser {
         ws.samples.resize_with(inp.batch(), Workspace::default);
         let per_sample = out.len() / inp.batch();
         let mut samples: Vec<_> = out.chunks_mut(per_sample).zip(ws.samples.iter_mut()).collect();
+        let shared_frames = &mut ws.shared_frames;
         let threads = rayon::current_num_threads().min(inp.batch());
         team::run(threads, || {
             let shared = same_frames(inp).then(|| {
                 let one = inp.sample(0);
-                let mut rows = vec![0.0; one.frames() * self.weights.fuse.d_in];
-                self.frame_inputs(&one, &mut rows);
-                rows
+                let rows = grow(shared_frames, one.frames() * self.weights.fuse.d_in);
+                self.frame_inputs(&one, rows);
+                &*rows
             });
             // Each pass's own regions run serially: it is a task of the team.
             team::for_each_mut(&mut samples, |s, (o, w)| {
-                self.forward_batch(&inp.sample(s), &uncond[s..s + 1], w, o, shared.as_deref())
+                self.forward_batch(&inp.sample(s), &uncond[s..s + 1], w, o, shared)
             })
         });
         Ok(())
