@@ -185,7 +185,7 @@ pub fn product_on(isa: Isa, dst: MatMut<'_>, a: Mat<'_>, w: Weight<'_>, ops: Ops
             None if b.cs == 1 && dst.rows < PACK_ROWS => tiles::Right::in_place(b),
             None => {
                 // Empty panels where a product on this thread is already using the kept ones.
-                let kept = PACKED_HERE.take().unwrap_or_else(|| Panels::pack(Mat::rows(&[], 0, 0, 0)));
+                let kept = PACKED_HERE.take().unwrap_or_else(Panels::empty);
                 let panels = scratch.insert(kept);
                 panels.pack_into(b);
                 tiles::Right::packed(panels, 0)

@@ -20,8 +20,13 @@ pub struct Panels {
 }
 
 impl Panels {
+    /// No panels yet: a buffer for [`Self::pack_into`] to grow.
+    pub const fn empty() -> Self {
+        Self { rows: 0, cols: 0, buf: Vec::new(), offset: 0 }
+    }
+
     pub fn pack(b: Mat<'_>) -> Self {
-        let mut out = Self { rows: 0, cols: 0, buf: Vec::new(), offset: 0 };
+        let mut out = Self::empty();
         out.pack_into(b);
         out
     }
@@ -35,7 +40,7 @@ impl Panels {
             self.buf = vec![0.0f32; len + 15];
         }
         (self.rows, self.cols) = (b.rows, b.cols);
-        self.offset = (16 - (self.buf.as_ptr() as usize % 64) / 4) % 16;
+        self.offset = aligned_offset(&self.buf);
         let dst = &mut self.buf[self.offset..][..len];
         let pack = |p: usize, panel: &mut [f32]| {
             let width = PANEL.min(b.cols - p * PANEL);
@@ -77,11 +82,16 @@ impl Clone for Panels {
     fn clone(&self) -> Self {
         let panels = self.as_slice();
         let buf = vec![0.0f32; panels.len() + 15];
-        let offset = (16 - (buf.as_ptr() as usize % 64) / 4) % 16;
+        let offset = aligned_offset(&buf);
         let mut out = Self { rows: self.rows, cols: self.cols, buf, offset };
         out.buf[offset..][..panels.len()].copy_from_slice(panels);
         out
     }
+}
+
+/// The first index of `buf` on a 64-byte boundary (a buffer holds 15 elements more than its panels for it).
+fn aligned_offset(buf: &[f32]) -> usize {
+    (16 - (buf.as_ptr() as usize % 64) / 4) % 16
 }
 
 #[cfg(test)]
