@@ -28,7 +28,7 @@ impl<'a> Session<'a> {
         check_options(config, opts)?;
         let n = &config.network;
         Ok(Self {
-            schedule: Schedule::cosine(n.timestep_table).with_steps(opts.steps)?,
+            schedule: Schedule::cosine(config.diffusion_steps).with_steps(opts.steps)?,
             sampler: opts.sampler,
             rng: GaussianNoise::new(opts.seed),
             guided: Guided::new(net, opts, n.frames)?,
@@ -114,4 +114,69 @@ fn check_options(config: &model::ModelConfig, opts: &Options) -> Result<(), Erro
         return Err(input_error("speech_guidance", format!("{speech}: emotion interpolation takes 1")));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Sampler;
+    use std::sync::Mutex;
+
+    /// Records the timesteps it is asked for; predicts zeros.
+    struct Clock {
+        config: model::ModelConfig,
+        t: Mutex<Vec<i64>>,
+    }
+
+    impl model::Predictor for Clock {
+        fn config(&self) -> &model::ModelConfig {
+            &self.config
+        }
+
+        fn predict(
+            &self,
+            inp: &model::Inputs<'_>,
+            _: &[bool],
+            _: &mut model::Workspace,
+            out: &mut [f32],
+        ) -> model::Result<()> {
+            self.t.lock().unwrap().push(inp.t.data()[0]);
+            out.fill(0.0);
+            Ok(())
+        }
+    }
+
+    /// The timesteps one window of `steps` steps asks the network for, on a network trained on a
+    /// 1000-step schedule whose timestep table has 5000 rows (the peers' sizes).
+    fn timesteps(sampler: Sampler, steps: usize) -> Result<Vec<i64>, Error> {
+        let mut config = model::ModelConfig::default();
+        assert_eq!((config.diffusion_steps, config.network.timestep_table), (1000, 5000));
+        let n = &mut config.network;
+        (n.features, n.seed_frames, n.frames) = (2, 1, 3);
+        (config.audio.dim, config.text.dim) = (1, 1);
+        let clock = Clock { config, t: Mutex::new(vec![]) };
+        let opts = Options {
+            sampler,
+            steps,
+            guidance: 1.0,
+            speech_guidance: 1.0,
+            unconditional: Unconditional::Null,
+            emotion: vec![1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            first_seed: vec![0.0; 2],
+            seed: 0,
+        };
+        let mut session = Session::new(&clock, &opts)?;
+        session.window(&[0.0; 3], &Some(vec![0.0; 3]), |_| {})?;
+        Ok(clock.t.into_inner().unwrap())
+    }
+
+    #[test]
+    fn samplers_ask_for_the_timesteps_the_network_was_trained_on() {
+        let ddpm = timesteps(Sampler::Ddpm, 1000).unwrap();
+        assert_eq!(ddpm, (0..1000).rev().collect::<Vec<i64>>(), "not the timestep table's 5000 rows");
+        let ddim = timesteps(Sampler::Ddim { eta: 0.5 }, 25).unwrap();
+        assert_eq!(ddim, (0..25).rev().map(|i| 40 * i).collect::<Vec<i64>>());
+        let err = timesteps(Sampler::Ddpm, 1001).unwrap_err().to_string();
+        assert!(err.contains("1 to 1000"), "{err}");
+    }
 }

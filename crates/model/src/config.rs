@@ -149,6 +149,9 @@ pub struct ModelConfig {
     pub variant: Variant,
     /// Motion frame rate, frames per second.
     pub fps: f64,
+    /// Steps T of the cosine noise schedule the network was trained on: its timesteps are 0..T, and
+    /// samplers respace this schedule (the peers: 1000; `network.timestep_table` only bounds it).
+    pub diffusion_steps: usize,
     /// Emotion names in the order of the style one-hot.
     pub emotions: Vec<String>,
     pub network: Network,
@@ -174,6 +177,7 @@ impl Default for ModelConfig {
         Self {
             variant: Variant::default(),
             fps: 20.0,
+            diffusion_steps: 1000,
             emotions: EMOTIONS.iter().map(|s| s.to_string()).collect(),
             network: Network::default(),
             audio: Audio::default(),
@@ -234,6 +238,13 @@ impl ModelConfig {
             (!self.emotions.is_empty(), "emotions is empty".to_string()),
             (self.fps > 0.0, format!("fps {} must be positive", self.fps)),
             (
+                (1..=n.timestep_table).contains(&self.diffusion_steps),
+                format!(
+                    "diffusion_steps {} must be in 1..={} (network.timestep_table)",
+                    self.diffusion_steps, n.timestep_table
+                ),
+            ),
+            (
                 (0.0..=1.0).contains(&self.speech_mask_prob),
                 format!("speech_mask_prob {} must be in [0, 1]", self.speech_mask_prob),
             ),
@@ -255,6 +266,7 @@ mod tests {
         assert_eq!(parsed, ModelConfig::default());
         assert_eq!(parsed.network.features, 1141);
         assert_eq!(parsed.emotions[4], "Angry");
+        assert_eq!(parsed.diffusion_steps, 1000, "the peers' schedule, not the timestep table's 5000 rows");
         let c = ModelConfig::published(Variant::OhgestureCompat);
         let back: ModelConfig = toml::from_str(&c.to_toml()).unwrap();
         assert_eq!(back, c);
@@ -274,6 +286,9 @@ mod tests {
         std::fs::write(&path, "varient = \"dsg\"\n").unwrap();
         let err = ModelConfig::read(&path).unwrap_err().to_string();
         assert!(err.contains("varient"), "{err}");
+        std::fs::write(&path, "diffusion_steps = 6000\n").unwrap();
+        let err = ModelConfig::read(&path).unwrap_err().to_string();
+        assert!(err.contains("diffusion_steps 6000 must be in 1..=5000"), "{err}");
         std::fs::write(&path, "speech_mask_prob = 1.5\n").unwrap();
         let err = ModelConfig::read(&path).unwrap_err().to_string();
         assert!(err.contains("speech_mask_prob 1.5 must be in [0, 1]"), "{err}");

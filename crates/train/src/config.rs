@@ -38,8 +38,6 @@ pub struct TrainConfig {
     pub batch: usize,
     /// Optimiser steps of the whole run (a resumed run continues up to this count).
     pub steps: u64,
-    /// Diffusion steps T of the cosine schedule; t is drawn uniformly from 0..T.
-    pub diffusion_steps: usize,
     /// Probability, per sample and independently, of dropping the emotion embedding and of dropping the
     /// seed (PEERS.md §A.3).
     pub cond_mask_prob: f64,
@@ -81,7 +79,6 @@ impl Default for TrainConfig {
             weight_decay: 0.0,
             batch: 32,
             steps: 450_000,
-            diffusion_steps: 1000,
             cond_mask_prob: 0.1,
             style_mask_prob: None,
             guidance: 1.0,
@@ -100,9 +97,13 @@ impl TrainConfig {
     /// Reads and checks a `train.toml`; errors name the file and the field.
     pub fn read(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let config: Self = toml::from_str(&text)
-            .map_err(|e| Error::Config { path: path.to_path_buf(), message: e.to_string() })?;
-        config.validate().map_err(|e| Error::Config { path: path.to_path_buf(), message: e.to_string() })?;
+        let config_err = |message: String| Error::Config { path: path.to_path_buf(), message };
+        let config: Self = match legacy_table(&text).map_err(config_err)? {
+            Some(table) => Self::deserialize(table),
+            None => toml::from_str(&text), // keeps the line and column in its errors
+        }
+        .map_err(|e| config_err(e.to_string()))?;
+        config.validate().map_err(|e| config_err(e.to_string()))?;
         Ok(config)
     }
 
@@ -158,7 +159,6 @@ impl TrainConfig {
             ("eps", self.eps != saved.eps),
             ("weight_decay", self.weight_decay != saved.weight_decay),
             ("batch", self.batch != saved.batch),
-            ("diffusion_steps", self.diffusion_steps != saved.diffusion_steps),
             ("cond_mask_prob", self.cond_mask_prob != saved.cond_mask_prob),
             ("style_mask_prob", self.style_mask_prob != saved.style_mask_prob),
             ("guidance", self.guidance != saved.guidance),
@@ -214,15 +214,25 @@ impl TrainConfig {
                 return bad(field, "must be at least 1".into());
             }
         }
-        let table = self.model.network.timestep_table;
-        if self.diffusion_steps == 0 || self.diffusion_steps > table {
-            return bad(
-                "diffusion_steps",
-                format!("{} must be in 1..={table} (model.network.timestep_table)", self.diffusion_steps),
-            );
-        }
         self.model.validate().map_err(|e| Error::Invalid(format!("model: {e}")))
     }
+}
+
+/// Files written before the schedule's length moved into the network's configuration (the checkpoint's
+/// `config.toml`, which generation reads) name `diffusion_steps` at the top: such a file as a table with
+/// the field moved under `[model]`; `None` for any other file.
+fn legacy_table(text: &str) -> std::result::Result<Option<toml::Table>, String> {
+    let Ok(mut table) = text.parse::<toml::Table>() else { return Ok(None) };
+    let Some(steps) = table.remove("diffusion_steps") else { return Ok(None) };
+    let model = table.entry("model").or_insert_with(|| toml::Table::new().into());
+    let Some(model) = model.as_table_mut() else { return Err("model: expected a table".into()) };
+    if let Some(inner) = model.get("diffusion_steps").filter(|inner| **inner != steps) {
+        return Err(format!(
+            "diffusion_steps = {steps} and model.diffusion_steps = {inner}: give it once, under [model]"
+        ));
+    }
+    model.insert("diffusion_steps".into(), steps);
+    Ok(Some(table))
 }
 
 #[cfg(test)]
@@ -249,7 +259,9 @@ mod tests {
             ("batch = 0\n", "batch: must be at least 1"),
             ("betas = [0.9, 1.5]\n", "betas"),
             ("[model.network]\nlatnt = 3\n", "latnt"),
-            ("diffusion_steps = 6000\n", "diffusion_steps"),
+            ("diffusion_steps = 6000\n", "diffusion_steps 6000 must be in 1..=5000"),
+            ("[model]\ndiffusion_steps = 0\n", "diffusion_steps 0 must be in 1..=5000"),
+            ("diffusion_steps = 500\n[model]\ndiffusion_steps = 1000\n", "give it once"),
             ("guidance = 0\n", "guidance: 0 must be in (0, 10]"),
             ("lr = 1e-3\nlr_final = 2e-3\n", "lr_final: 0.002 must be in [0, lr = 0.001]"),
             ("warmup_steps = 10\ndecay_steps = 10\n", "decay_steps: 10 must be 0"),
@@ -260,6 +272,20 @@ mod tests {
             let err = TrainConfig::read(&path).unwrap_err().to_string();
             assert!(err.contains("train.toml") && err.contains(needle), "{text}: {err}");
         }
+    }
+
+    #[test]
+    fn a_file_naming_the_schedule_at_the_top_still_reads() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("train.toml");
+        std::fs::write(&path, "lr = 1e-3\ndiffusion_steps = 500\n[model]\nfps = 30.0\n").unwrap();
+        let c = TrainConfig::read(&path).unwrap();
+        assert_eq!((c.lr, c.model.diffusion_steps, c.model.fps), (1e-3, 500, 30.0));
+        std::fs::write(&path, "diffusion_steps = 1000\n").unwrap();
+        assert_eq!(TrainConfig::read(&path).unwrap(), TrainConfig::default());
+        let written: toml::Table = toml::from_str(&TrainConfig::default().to_toml()).unwrap();
+        assert!(!written.contains_key("diffusion_steps"));
+        assert_eq!(written["model"]["diffusion_steps"].as_integer(), Some(1000));
     }
 
     #[test]

@@ -218,7 +218,7 @@ mod tests {
         (n.features, n.latent, n.layers, n.ff, n.timestep_table, n.heads, n.local_heads) =
             (6, 16, 1, 8, 10, 2, 2);
         (n.style_latent, n.audio_latent, n.seed_frames, n.frames, n.local_window) = (4, 4, 2, 4, 2);
-        config.model.variant = Variant::Ohgesture;
+        (config.model.variant, config.model.diffusion_steps) = (Variant::Ohgesture, 10);
         config
     }
 

@@ -94,7 +94,7 @@ pub fn train(
     let mut run = Run {
         data,
         valid,
-        schedule: Schedule::cosine(config.diffusion_steps),
+        schedule: Schedule::cosine(config.model.diffusion_steps),
         config: &config,
         run_dir,
         stats: stats.as_deref(),
