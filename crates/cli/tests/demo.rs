@@ -47,7 +47,7 @@ fn quick_demo_writes_every_artefact() {
 }
 
 /// `eval sweep` over the demo's held-out takes: one row per point of the grid, and at the demo's own
-/// setting (the default DDIM η 0.5 and γ 3 in the quick demo's 4 steps, the masked first seed) the
+/// setting (the default DDIM η 1 and γ 1.5 in the quick demo's 4 steps, the masked first seed) the
 /// demo's figures.
 fn the_sweep_reproduces_the_demo(out: &std::path::Path, report: &serde_json::Value) {
     let path = |p: &str| out.join(p).to_str().unwrap().to_string();
@@ -67,8 +67,18 @@ fn the_sweep_reproduces_the_demo(out: &std::path::Path, report: &serde_json::Val
     };
     let (grid, table) = (out.join("grid"), out.join("grid/sweep.json"));
     let grid = grid.to_str().unwrap();
-    let run =
-        sweep(&["--ddim-steps", "4", "--ddpm-steps", "3", "--eta", "0.5,1", "--guidance", "1,3", "-o", grid]);
+    let run = sweep(&[
+        "--ddim-steps",
+        "4",
+        "--ddpm-steps",
+        "3",
+        "--eta",
+        "0.5,1",
+        "--guidance",
+        "1,1.5",
+        "-o",
+        grid,
+    ]);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let markdown = String::from_utf8(run.stdout).unwrap();
     assert_eq!(markdown.lines().count(), 2 + 6, "a head, a rule and 2 γ × (2 η + DDPM) rows:\n{markdown}");
@@ -77,7 +87,7 @@ fn the_sweep_reproduces_the_demo(out: &std::path::Path, report: &serde_json::Val
     assert_eq!(rows.len(), 6);
     let own = rows
         .iter()
-        .find(|r| r["sampler"] == "ddim" && r["eta"] == 0.5 && r["guidance"] == 3.0 && r["steps"] == 4)
+        .find(|r| r["sampler"] == "ddim" && r["eta"] == 1.0 && r["guidance"] == 1.5 && r["steps"] == 4)
         .expect("the demo's setting is in the grid");
     let demo = &report["report"];
     for (row_key, report_value) in [
@@ -93,7 +103,7 @@ fn the_sweep_reproduces_the_demo(out: &std::path::Path, report: &serde_json::Val
     let ddpm = rows.iter().find(|r| r["sampler"] == "ddpm").unwrap();
     assert!(ddpm["eta"].is_null() && ddpm["seconds_per_4s"].as_f64().unwrap() > 0.0);
     let page = std::fs::read_to_string(out.join("grid/sweep.html")).unwrap();
-    assert!(page.contains("DDIM-4 η=0.5 γ=3") && page.contains("<svg"));
+    assert!(page.contains("DDIM-4 η=1 γ=1.5") && page.contains("<svg"));
 
     // The demo's network learnt the null speech, so it takes speech guidance (a third pass per step).
     assert!(std::fs::read_to_string(out.join("run/config.toml")).unwrap().contains("speech_mask_prob = 0.1"));

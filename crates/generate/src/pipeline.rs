@@ -71,28 +71,21 @@ pub struct Settings {
     pub deadline: Option<Instant>,
 }
 
-impl Settings {
-    /// The service's defaults: [`Settings::default`] in 20 steps, to answer within a second or two
-    /// on a CPU.
-    pub fn interactive() -> Self {
-        Self { steps: 20, ..Self::default() }
-    }
-}
-
 /// The defaults of `ohgesture generate`, the service and the demo: neutral, seed 0, and the sampler
 /// the quality-versus-cost sweep chose (`ohgesture eval sweep`, README "Choosing the sampler"):
-/// DDIM in 25 steps with η = 0.5 and guidance γ = 3. Over three trainings of the demo it had the best
-/// mean emotion accuracy and FGD of the 60 DDIM and DDPM settings, a beat gap over shifted speech
-/// above DDIM-50's, at half its steps (each step two passes, for the guidance).
+/// DDIM in 10 steps with η = 1 and guidance γ = 1.5. Over three trainings of the demo, each sampled
+/// with four seeds, it kept both the beat gap over shifted speech and the emotion accuracy above 0.08
+/// and 0.8 on average, with an FGD as low as any 25-step setting's, at 0.04 s per 4 s of speech on two
+/// cores; γ = 1 raises the gap but lets the accuracy fall, more steps lower the gap.
 impl Default for Settings {
     fn default() -> Self {
         Self {
             emotion: "neutral".into(),
             intensity: 1.0,
             interpolate_from: None,
-            sampler: Sampler::Ddim { eta: 0.5 },
-            steps: 25,
-            guidance: 3.0,
+            sampler: Sampler::Ddim { eta: 1.0 },
+            steps: 10,
+            guidance: 1.5,
             speech_guidance: 1.0,
             seed: 0,
             seed_motion: None,

@@ -29,10 +29,10 @@ pub struct Sampling {
     pub seed: u64,
 }
 
-/// [`Settings::interactive`].
+/// [`Settings::default`], `generate`'s.
 impl Default for Sampling {
     fn default() -> Self {
-        let s = Settings::interactive();
+        let s = Settings::default();
         Self {
             emotion: s.emotion,
             intensity: s.intensity,

@@ -216,7 +216,7 @@ fn sweep(a: &SweepArgs) -> anyhow::Result<()> {
     let bar = crate::progress::bar(points.len() as u64, "settings");
     let rows = sweep.rows(&points, &bar)?;
     bar.finish_and_clear();
-    demo::sweep::report::write(&rows, None, &a.output)?;
+    demo::sweep::report::write(&rows, Some(&demo::sweep::Point::default_setting()), &a.output)?;
     print!("{}", demo::sweep::report::markdown(&rows));
     eprintln!("wrote {}", a.output.join("sweep.html").display());
     Ok(())

@@ -29,6 +29,18 @@ pub struct Point {
 }
 
 impl Point {
+    /// The point of `generate`'s default sampler (the one the sweep's pages mark).
+    pub fn default_setting() -> Self {
+        let own = Settings::default();
+        Self {
+            sampler: own.sampler.name(),
+            steps: own.steps,
+            eta: matches!(own.sampler, Sampler::Ddim { .. }).then(|| own.sampler.eta()),
+            guidance: own.guidance,
+            speech_guidance: own.speech_guidance,
+        }
+    }
+
     fn sampler_of(&self) -> Sampler {
         match self.eta {
             Some(eta) => Sampler::Ddim { eta },

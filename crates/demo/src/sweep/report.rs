@@ -45,8 +45,9 @@ pub fn markdown(rows: &[Row]) -> String {
 }
 
 /// A page: the table (the `marked` point in bold) and, per metric, one line per DDIM η and one for
-/// DDPM across the step counts at γ of the marked point.
+/// DDPM across the step counts at γ of the marked point (of the first row where the grid lacks it).
 pub fn html(rows: &[Row], marked: Option<&Point>) -> String {
+    let marked = marked.filter(|&p| rows.iter().any(|r| r.point == *p));
     let mut html = String::from(
         "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>ohgesture sampler sweep</title>\
          <style>body{font-family:sans-serif;margin:24px;color:#222}table{border-collapse:collapse}\
@@ -165,6 +166,9 @@ mod tests {
         assert_eq!(page.matches("<tr class=\"marked\"><td>DDIM-50 η=0 γ=2</td>").count(), 1);
         assert_eq!(page.matches("<svg").count(), 4, "one chart per metric");
         assert!(page.contains("DDIM η=0") && page.contains("DDPM"));
+        // A marked point outside the grid (generate's default, say) marks nothing and charts the grid's γ.
+        let elsewhere = Point { guidance: 7.0, ..rows[1].point };
+        assert_eq!(html(&rows, Some(&elsewhere)), html(&rows, None));
         let dir = tempfile::tempdir().unwrap();
         write(&rows, None, dir.path()).unwrap();
         let json: serde_json::Value =
