@@ -132,38 +132,11 @@ impl Guided<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fake::Recorder;
     use crate::Sampler;
-    use std::sync::Mutex;
 
     /// One pass's (audio, text).
     type Heard = (Vec<f32>, Vec<f32>);
-
-    /// Records the audio and text each call hears; predicts each pass's index + 1.
-    struct Ears {
-        config: model::ModelConfig,
-        heard: Mutex<Vec<Heard>>,
-    }
-
-    impl model::Predictor for Ears {
-        fn config(&self) -> &model::ModelConfig {
-            &self.config
-        }
-
-        fn predict(
-            &self,
-            inp: &model::Inputs<'_>,
-            _: &[bool],
-            _: &mut model::Workspace,
-            out: &mut [f32],
-        ) -> model::Result<()> {
-            let text = inp.text.map_or(vec![], |t| t.data().to_vec());
-            self.heard.lock().unwrap().push((inp.audio.data().to_vec(), text));
-            for (b, pass) in out.chunks_mut(out.len() / inp.t.dims()[0]).enumerate() {
-                pass.fill(b as f32 + 1.0);
-            }
-            Ok(())
-        }
-    }
 
     /// What each pass heard, and the x̂0 of a network whose every pass predicts its
     /// own index + 1 (c → 1, the next → 2, …).
@@ -172,7 +145,15 @@ mod tests {
         let n = &mut config.network;
         (n.features, n.seed_frames) = (2, 1);
         (config.audio.dim, config.text.dim) = (3, 2);
-        let ears = Ears { config, heard: Mutex::new(vec![]) };
+        // Records the audio and text of each call; predicts each pass's index + 1.
+        let hear = |inp: &model::Inputs<'_>| -> Heard {
+            (inp.audio.data().to_vec(), inp.text.map_or(vec![], |t| t.data().to_vec()))
+        };
+        let ears = Recorder::new(config, hear, |inp, out| {
+            for (b, pass) in out.chunks_mut(out.len() / inp.t.dims()[0]).enumerate() {
+                pass.fill(b as f32 + 1.0);
+            }
+        });
         let opts = Options {
             sampler: Sampler::Ddim { eta: 0.0 },
             steps: 1,
@@ -189,7 +170,7 @@ mod tests {
         guided.set_window(&audio, &text, &[0.0; 2]);
         let mut x0 = [0.0; 2 * 4];
         guided.predict_x0(&[0.0; 2 * 4], 0, &mut x0).unwrap();
-        let (audio, text) = ears.heard.into_inner().unwrap().remove(0);
+        let (audio, text) = ears.into_calls().remove(0);
         let (a, t) = (frames * 3, frames * 2);
         let heard = (0..audio.len() / a)
             .map(|s| (audio[s * a..(s + 1) * a].to_vec(), text[s * t..(s + 1) * t].to_vec()));

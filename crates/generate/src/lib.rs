@@ -10,6 +10,8 @@
 //! motion share one window (the peers shift text 8 frames early, G.3).
 
 mod emotion;
+#[cfg(test)]
+mod fake;
 mod feed;
 mod guided;
 pub mod pipeline;

@@ -119,32 +119,8 @@ fn check_options(config: &model::ModelConfig, opts: &Options) -> Result<(), Erro
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fake::Recorder;
     use crate::Sampler;
-    use std::sync::Mutex;
-
-    /// Records the timesteps it is asked for; predicts zeros.
-    struct Clock {
-        config: model::ModelConfig,
-        t: Mutex<Vec<i64>>,
-    }
-
-    impl model::Predictor for Clock {
-        fn config(&self) -> &model::ModelConfig {
-            &self.config
-        }
-
-        fn predict(
-            &self,
-            inp: &model::Inputs<'_>,
-            _: &[bool],
-            _: &mut model::Workspace,
-            out: &mut [f32],
-        ) -> model::Result<()> {
-            self.t.lock().unwrap().push(inp.t.data()[0]);
-            out.fill(0.0);
-            Ok(())
-        }
-    }
 
     /// The timesteps one window of `steps` steps asks the network for, on a network trained on a
     /// 1000-step schedule whose timestep table has 5000 rows (the peers' sizes).
@@ -154,7 +130,8 @@ mod tests {
         let n = &mut config.network;
         (n.features, n.seed_frames, n.frames) = (2, 1, 3);
         (config.audio.dim, config.text.dim) = (1, 1);
-        let clock = Clock { config, t: Mutex::new(vec![]) };
+        // Records the timestep of each call; predicts zeros.
+        let clock = Recorder::new(config, |inp| inp.t.data()[0], |_, out| out.fill(0.0));
         let opts = Options {
             sampler,
             steps,
@@ -167,7 +144,7 @@ mod tests {
         };
         let mut session = Session::new(&clock, &opts)?;
         session.window(&[0.0; 3], &Some(vec![0.0; 3]), |_| {})?;
-        Ok(clock.t.into_inner().unwrap())
+        Ok(clock.into_calls())
     }
 
     #[test]
