@@ -5,7 +5,7 @@
 //! follows it operation for operation), so the tape reproduces `Denoiser::forward`.
 
 use model::attention::LocalKeys;
-use model::kernels::{matmul, Mat, MatMut};
+use model::kernels::{matmul, vectorised_fn, Mat, MatMut};
 
 pub use model::attention::rotate;
 
@@ -41,26 +41,38 @@ impl Local {
     /// Backward: `dx` (overwritten) from `dout`, the forward input `x` and its `probs`. Since q = k = v,
     /// each query contributes to its own row (through q) and to its keys' rows (through k and v).
     pub fn backward(&self, x: &[f32], probs: &[f32], dout: &[f32], dx: &mut [f32]) {
-        let (width, head) = (self.width, self.head);
+        local_backward(self, x, probs, dout, dx)
+    }
+}
+
+vectorised_fn! {
+    fn local_backward(local: &Local, x: &[f32], probs: &[f32], dout: &[f32], dx: &mut [f32]) {
+        let (width, head, window) = (local.width, local.head, local.window);
         let scale = (head as f32).powf(-0.5);
         let heads = width / head;
-        let slots = self.slots();
+        let slots = local.slots();
         let mut ds = vec![0.0f32; slots];
+        // The keys of the current window, per head and channel across the slots (`heads × head × slots`;
+        // padding slots zero), which every query of the window shares.
+        let mut keys_t = vec![0.0f32; width * slots];
         // dL/dq of the current query, added to its row after its keys (one of which is itself).
         let mut dq = vec![0.0f32; head];
         dx.fill(0.0);
         for q in 0..x.len() / width {
+            if q % window == 0 {
+                transpose_keys(x, q, local, &mut keys_t);
+            }
             for hi in 0..heads {
                 let h0 = hi * head;
                 let p = &probs[(q * heads + hi) * slots..][..slots];
                 let dq_out = &dout[q * width + h0..][..head];
                 let xq = &x[q * width + h0..][..head];
+                dots_across(dq_out, &keys_t[h0 * slots..][..head * slots], &mut ds);
                 let mut weighted = 0.0f32;
                 for (slot, d) in ds.iter_mut().enumerate() {
-                    *d = match self.key(q, slot) {
-                        Some(k) => dq_out.iter().zip(&x[k * width + h0..][..head]).map(|(a, b)| a * b).sum(),
-                        None => 0.0,
-                    };
+                    if local.key(q, slot).is_none() {
+                        *d = 0.0;
+                    }
                     weighted += p[slot] * *d;
                 }
                 for (slot, d) in ds.iter_mut().enumerate() {
@@ -68,7 +80,7 @@ impl Local {
                 }
                 dq.fill(0.0);
                 for (slot, &dsv) in ds.iter().enumerate() {
-                    let Some(k) = self.key(q, slot) else { continue };
+                    let Some(k) = local.key(q, slot) else { continue };
                     let pv = p[slot];
                     let xk = &x[k * width + h0..][..head];
                     dq.iter_mut().zip(xk).for_each(|(a, &b)| *a += dsv * b);
@@ -78,6 +90,35 @@ impl Local {
                 dx[q * width + h0..][..head].iter_mut().zip(&dq).for_each(|(d, &a)| *d += a);
             }
         }
+    }
+}
+
+/// The key rows of the window of query `q` (the previous window's frames, then its own) into `keys_t`
+/// as `heads × head × slots`: channel c of head h for slot s at `(h·head + c)·slots + s`; slots before
+/// frame 0 are zero.
+#[inline(always)]
+fn transpose_keys(x: &[f32], q: usize, local: &Local, keys_t: &mut [f32]) {
+    let slots = local.slots();
+    let frames = x.len() / local.width;
+    let first = (q / local.window * local.window) as isize - local.window as isize;
+    for slot in 0..slots {
+        let frame = first + slot as isize;
+        let row =
+            (0..frames as isize).contains(&frame).then(|| &x[frame as usize * local.width..][..local.width]);
+        for (c, column) in keys_t.chunks_exact_mut(slots).enumerate() {
+            column[slot] = row.map_or(0.0, |r| r[c]);
+        }
+    }
+}
+
+/// `dots[s] = Σ_c a[c]·keys_t[c·slots + s]` for every slot s, each sum in channel order from −0 with its
+/// products rounded, as `Iterator::sum` of the products gives it, but all slots in step, so that the loop
+/// runs across them in vectors instead of down one sum's chain of dependent adds.
+#[inline(always)]
+fn dots_across(a: &[f32], keys_t: &[f32], dots: &mut [f32]) {
+    dots.fill(-0.0);
+    for (&g, row) in a.iter().zip(keys_t.chunks_exact(dots.len())) {
+        dots.iter_mut().zip(row).for_each(|(d, &x)| *d += g * x);
     }
 }
 
@@ -125,6 +166,18 @@ mod tests {
 
     fn values(n: usize, seed: f32) -> Vec<f32> {
         (0..n).map(|i| ((i as f32 + seed) * 0.731).sin()).collect()
+    }
+
+    #[test]
+    fn dots_across_the_slots_are_the_sums_of_products_bit_for_bit() {
+        let (head, slots) = (32, 22);
+        let (a, keys_t) = (values(head, 1.0), values(head * slots, 2.0));
+        let mut dots = vec![0.0; slots];
+        dots_across(&a, &keys_t, &mut dots);
+        for (s, dot) in dots.iter().enumerate() {
+            let sum: f32 = (0..head).map(|c| a[c] * keys_t[c * slots + s]).sum();
+            assert_eq!(dot.to_bits(), sum.to_bits(), "slot {s}");
+        }
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //! Matrices are row-major `rows × width` slices unless a [`Mat`] view says otherwise. Every reduction runs
 //! in a fixed order, so that results do not depend on the number of threads.
 
-use model::kernels::{erf, matmul, row_moments, Mat, MatMut};
+use model::kernels::{erf, matmul, row_moments, vectorised_fn, Mat, MatMut};
 use model::{LayerNorm, Linear};
 
 /// Grows `v` to at least `n` elements and returns its first `n`.
@@ -145,13 +145,28 @@ pub fn layer_norm_back(
 /// (`team::for_each`).
 pub fn gelu_back(x: &[f32], d: &mut [f32]) {
     const BLOCK: usize = 1 << 14;
-    const INV_SQRT_2PI: f32 = 0.398_942_3;
     model::team::for_each_chunk_mut(d, BLOCK, |i, d| {
-        for (d, &x) in d.iter_mut().zip(&x[i * BLOCK..]) {
-            let cdf = 0.5 * (1.0 + erf(x * std::f32::consts::FRAC_1_SQRT_2));
-            *d *= cdf + x * INV_SQRT_2PI * (-0.5 * x * x).exp();
+        let x = &x[i * BLOCK..][..d.len()];
+        // The density's e^(−x²/2) through libm in a loop of its own, so that the rest (erf above all)
+        // runs in vectors; the library call kept a single loop scalar.
+        let mut density = [0.0f32; 256];
+        for (d, x) in d.chunks_mut(density.len()).zip(x.chunks(density.len())) {
+            let density = &mut density[..d.len()];
+            density.iter_mut().zip(x).for_each(|(e, &x)| *e = (-0.5 * x * x).exp());
+            gelu_back_with(x, density, d);
         }
     })
+}
+
+vectorised_fn! {
+    /// `d *= Φ(x) + x·φ(x)` given `density` = e^(−x²/2).
+    fn gelu_back_with(x: &[f32], density: &[f32], d: &mut [f32]) {
+        const INV_SQRT_2PI: f32 = 0.398_942_3;
+        for ((d, &x), &e) in d.iter_mut().zip(x).zip(density) {
+            let cdf = 0.5 * (1.0 + erf(x * std::f32::consts::FRAC_1_SQRT_2));
+            *d *= cdf + x * INV_SQRT_2PI * e;
+        }
+    }
 }
 
 /// `d *= SiLU'(x) = σ(x)·(1 + x·(1 − σ(x)))` element-wise.
