@@ -19,7 +19,7 @@ threads=${THREADS:-$(nproc)}
 export OHGESTURE_FIXTURES=${OHGESTURE_FIXTURES:-../shared/fixtures}
 [ -f "$bench/torch_dsg.py" ] || { echo "vs_pytorch: no $bench/torch_dsg.py (set BENCH)" >&2; exit 2; }
 "$python" -c 'import torch, numpy, einops' || { echo "vs_pytorch: $python lacks torch, numpy or einops (set PYTHON)" >&2; exit 2; }
-cargo bench -q -p model --bench forward --no-run 2>/dev/null
+cargo bench -q -p model --bench forward --no-run
 echo "CPU: $(lscpu | sed -n 's/^Model name: *//p'), $threads threads"
 
 ours() { # ms of forward_dsg/batch$1, from criterion's bencher line "... bench: N ns/iter"
@@ -36,6 +36,7 @@ ratios=()
 for round in $(seq "$rounds"); do
   for batch in 1 2; do
     o=$(ours "$batch"); t=$(theirs "$batch")
+    [ -n "$o" ] && [ -n "$t" ] || { echo "vs_pytorch: no time for batch $batch (ours '$o', PyTorch '$t')" >&2; exit 1; }
     r=$(awk -v o="$o" -v t="$t" 'BEGIN { printf "%.2f", t / o }')
     ratios+=("$batch $r")
     printf '| %s | %s | %s | %s | %s× |\n' "$round" "$batch" "$t" "$o" "$r"
@@ -43,5 +44,7 @@ for round in $(seq "$rounds"); do
 done
 for batch in 1 2; do
   printf '%s\n' "${ratios[@]}" | awk -v b="$batch" '$1 == b { print $2 }' | sort -n \
-    | awk -v b="$batch" '{ v[NR] = $1 } END { printf "batch %s: median ratio %.2f× over %d rounds\n", b, v[int((NR + 1) / 2)], NR }'
+    | awk -v b="$batch" '{ v[NR] = $1 } END {
+        m = NR % 2 ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2
+        printf "batch %s: median ratio %.2f× over %d rounds\n", b, m, NR }'
 done
