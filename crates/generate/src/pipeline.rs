@@ -76,7 +76,8 @@ pub struct Settings {
 /// DDIM in 10 steps with η = 1 and guidance γ = 1.5. Over three trainings of the demo, each sampled
 /// with four seeds, it kept both the beat gap over shifted speech and the emotion accuracy above 0.08
 /// and 0.8 on average, with an FGD as low as any 25-step setting's, at 0.04 s per 4 s of speech on two
-/// cores; γ = 1 raises the gap but lets the accuracy fall, more steps lower the gap.
+/// cores of an AMD EPYC (Zen 3, AVX2); γ = 1 raises the gap but lets the accuracy fall, more steps lower
+/// the gap.
 impl Default for Settings {
     fn default() -> Self {
         Self {

@@ -182,9 +182,10 @@ function tick(now) {
 }
 
 // The upload form of `ohgesture serve`: posts to /v1/generate and plays the answer with the speech.
-function setupUpload(emotions) {
+function setupUpload(emotions, steps) {
   const form = $('upload');
   form.classList.add('on');
+  if (steps) form.steps.value = steps;
   $('emotions').innerHTML = emotions.map((e) => `<option>${e.toLowerCase()}</option>`).join('');
   form.onsubmit = async (event) => {
     event.preventDefault();
@@ -215,7 +216,7 @@ async function start() {
   // A standalone page (`ohgesture view --html`) carries its configuration and files inline.
   const config = window.OHG_CONFIG || await (await fetch('/config.json')).json();
   setEmotion(config.emotion);
-  if (config.upload) setupUpload(config.emotions || []);
+  if (config.upload) setupUpload(config.emotions || [], config.steps);
   if (config.audio) audio.src = config.audio;
   const urls = [config.motion, config.compare].filter(Boolean);
   if (urls.length) {

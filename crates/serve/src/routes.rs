@@ -20,9 +20,11 @@ impl Service {
     pub fn app(self) -> App {
         let (body_limit, head_timeout) = (self.limits.max_body_bytes, self.limits.head_timeout);
         let emotions = self.generator.config().emotions.clone();
+        // The form starts from the steps a request without them gets.
+        let steps = crate::request::Sampling::default().steps;
         let config = json!({
             "motion": null, "compare": null, "audio": null, "emotion": null,
-            "upload": true, "emotions": emotions,
+            "upload": true, "emotions": emotions, "steps": steps,
         });
         let router = assets::router()
             .route("/config.json", get(move || async move { Json(config) }))

@@ -63,6 +63,9 @@ async fn health_names_the_model_and_the_queue() {
     assert_eq!(health["queue"]["capacity"], 3);
     let page = server.client.get(server.url("/")).send().await.unwrap().text().await.unwrap();
     assert!(page.contains("/viewer.js") && page.contains("upload"), "the viewer page");
+    let config: Value =
+        server.client.get(server.url("/config.json")).send().await.unwrap().json().await.unwrap();
+    assert_eq!(config["steps"], generate::Settings::default().steps, "the form starts from generate's steps");
     let (status, message) = error(server.client.get(server.url("/etc/passwd")).send().await.unwrap()).await;
     assert_eq!((status, message.as_str()), (StatusCode::NOT_FOUND, "no such resource"));
 }
