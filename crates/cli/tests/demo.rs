@@ -47,7 +47,7 @@ fn quick_demo_writes_every_artefact() {
 }
 
 /// `eval sweep` over the demo's held-out takes: one row per point of the grid, and at the demo's own
-/// setting (the default DDIM η 1 and γ 1.5 in the quick demo's 4 steps, the masked first seed) the
+/// setting (the default DDIM η 1 and its γ in the quick demo's 4 steps, the masked first seed) the
 /// demo's figures.
 fn the_sweep_reproduces_the_demo(out: &std::path::Path, report: &serde_json::Value) {
     let path = |p: &str| out.join(p).to_str().unwrap().to_string();
@@ -67,6 +67,9 @@ fn the_sweep_reproduces_the_demo(out: &std::path::Path, report: &serde_json::Val
     };
     let (grid, table) = (out.join("grid"), out.join("grid/sweep.json"));
     let grid = grid.to_str().unwrap();
+    let default = generate::pipeline::Settings::default();
+    assert!(matches!(default.sampler, diffusion::Sampler::Ddim { eta } if eta == 1.0), "the grid's sampler");
+    let guidances = format!("1,{}", default.guidance);
     let run = sweep(&[
         "--ddim-steps",
         "4",
@@ -75,7 +78,7 @@ fn the_sweep_reproduces_the_demo(out: &std::path::Path, report: &serde_json::Val
         "--eta",
         "0.5,1",
         "--guidance",
-        "1,1.5",
+        &guidances,
         "-o",
         grid,
     ]);
@@ -87,7 +90,10 @@ fn the_sweep_reproduces_the_demo(out: &std::path::Path, report: &serde_json::Val
     assert_eq!(rows.len(), 6);
     let own = rows
         .iter()
-        .find(|r| r["sampler"] == "ddim" && r["eta"] == 1.0 && r["guidance"] == 1.5 && r["steps"] == 4)
+        .find(|r| {
+            let guidance = r["guidance"].as_f64() == Some(default.guidance as f64);
+            r["sampler"] == "ddim" && r["eta"] == 1.0 && guidance && r["steps"] == 4
+        })
         .expect("the demo's setting is in the grid");
     let demo = &report["report"];
     for (row_key, report_value) in [
@@ -103,7 +109,7 @@ fn the_sweep_reproduces_the_demo(out: &std::path::Path, report: &serde_json::Val
     let ddpm = rows.iter().find(|r| r["sampler"] == "ddpm").unwrap();
     assert!(ddpm["eta"].is_null() && ddpm["seconds_per_4s"].as_f64().unwrap() > 0.0);
     let page = std::fs::read_to_string(out.join("grid/sweep.html")).unwrap();
-    assert!(page.contains("DDIM-4 η=1 γ=1.5") && page.contains("<svg"));
+    assert!(page.contains(&format!("DDIM-4 η=1 γ={}", default.guidance)) && page.contains("<svg"));
 
     // The demo's network learnt the null speech, so it takes speech guidance (a third pass per step).
     assert!(std::fs::read_to_string(out.join("run/config.toml")).unwrap().contains("speech_mask_prob = 0.1"));

@@ -73,11 +73,11 @@ pub struct Settings {
 
 /// The defaults of `ohgesture generate`, the service and the demo: neutral, seed 0, and the sampler
 /// the quality-versus-cost sweep chose (`ohgesture eval sweep`, README "Choosing the sampler"):
-/// DDIM in 10 steps with η = 1 and guidance γ = 1.5. Over three trainings of the demo, each sampled
-/// with four seeds, it kept both the beat gap over shifted speech and the emotion accuracy above 0.08
-/// and 0.8 on average, with an FGD as low as any 25-step setting's, at 0.04 s per 4 s of speech on two
-/// cores of an AMD EPYC (Zen 3, AVX2); γ = 1 raises the gap but lets the accuracy fall, more steps lower
-/// the gap.
+/// DDIM in 10 steps with η = 1 and guidance γ = 1.25. Over three trainings of the demo, each sampled
+/// with four seeds, it kept the beat gap over shifted speech and the emotion accuracy above 0.08 and 0.8
+/// on every training's average (0.122 and 0.854 over all twelve runs), at 0.03–0.04 s per 4 s of speech
+/// on two cores of an AMD EPYC (Zen 3, AVX2): γ = 1 lets the accuracy fall below 0.8, γ = 1.5 and
+/// above lower the gap, and 25 steps cost 2.5 times as much for the same gap and accuracy.
 impl Default for Settings {
     fn default() -> Self {
         Self {
@@ -86,7 +86,7 @@ impl Default for Settings {
             interpolate_from: None,
             sampler: Sampler::Ddim { eta: 1.0 },
             steps: 10,
-            guidance: 1.5,
+            guidance: 1.25,
             speech_guidance: 1.0,
             seed: 0,
             seed_motion: None,

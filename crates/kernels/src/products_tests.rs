@@ -19,8 +19,8 @@ fn at(x: Mat<'_>, r: usize, c: usize) -> f32 {
 
 /// (rows, cols, inner) around the tile, strip and panel sizes of both tile shapes, around the rows from
 /// which an unpacked operand is packed (48) and the inner block (256), and a product large enough to run
-/// in parallel.
-const SHAPES: [(usize, usize, usize); 8] = [
+/// in parallel, one of several row tasks (240 rows each at most).
+const SHAPES: [(usize, usize, usize); 9] = [
     (1, 1, 1),
     (13, 33, 7),
     (89, 256, 64),
@@ -29,6 +29,7 @@ const SHAPES: [(usize, usize, usize); 8] = [
     (7, 1141, 3),
     (200, 80, 96),
     (50, 40, 600),
+    (251, 40, 270),
 ];
 
 /// One case: operand layouts, what the product applies, and whether the weight is packed.

@@ -28,6 +28,11 @@ pub struct TrainConfig {
     pub decay_steps: u64,
     /// The rate at and after `decay_steps`.
     pub lr_final: f64,
+    /// The step at which the half cosine begins, so that the rate holds at `lr` from the end of the
+    /// warm-up until then (a warm-up, stable, decay schedule: a short run keeps its full rate for most
+    /// of its steps and settles at the end); 0: the cosine starts at the end of the warm-up.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub decay_from: u64,
     /// AdamW (β1, β2) (the peers: PyTorch's default 0.9, 0.999).
     pub betas: [f64; 2],
     /// AdamW ε.
@@ -74,6 +79,7 @@ impl Default for TrainConfig {
             warmup_steps: 0,
             decay_steps: 0,
             lr_final: 0.0,
+            decay_from: 0,
             betas: [0.9, 0.999],
             eps: 1e-8,
             weight_decay: 0.0,
@@ -136,7 +142,8 @@ impl TrainConfig {
         if self.decay_steps == 0 {
             return self.lr;
         }
-        let progress = ((step - warmup) as f64 / (self.decay_steps - warmup) as f64).min(1.0);
+        let start = warmup.max(self.decay_from);
+        let progress = (step.saturating_sub(start) as f64 / (self.decay_steps - start) as f64).min(1.0);
         self.lr_final + (self.lr - self.lr_final) * 0.5 * (1.0 + (std::f64::consts::PI * progress).cos())
     }
 
@@ -155,6 +162,7 @@ impl TrainConfig {
             ("warmup_steps", self.warmup_steps != saved.warmup_steps),
             ("decay_steps", self.decay_steps != saved.decay_steps),
             ("lr_final", self.lr_final != saved.lr_final),
+            ("decay_from", self.decay_from != saved.decay_from),
             ("betas", self.betas != saved.betas),
             ("eps", self.eps != saved.eps),
             ("weight_decay", self.weight_decay != saved.weight_decay),
@@ -183,6 +191,13 @@ impl TrainConfig {
                 self.decay_steps, self.warmup_steps
             );
             return bad("decay_steps", why);
+        }
+        if self.decay_from != 0 && !(self.warmup_steps..self.decay_steps).contains(&self.decay_from) {
+            let why = format!(
+                "{} must be 0 (the end of the warm-up) or in [warmup_steps = {}, decay_steps = {})",
+                self.decay_from, self.warmup_steps, self.decay_steps
+            );
+            return bad("decay_from", why);
         }
         if let Some(b) = self.betas.iter().find(|b| !(0.0..1.0).contains(*b)) {
             return bad("betas", format!("{b} must be in [0, 1)"));
@@ -216,6 +231,10 @@ impl TrainConfig {
         }
         self.model.validate().map_err(|e| Error::Invalid(format!("model: {e}")))
     }
+}
+
+fn is_zero(v: &u64) -> bool {
+    *v == 0
 }
 
 /// Files written before the schedule's length moved into the network's configuration (the checkpoint's
@@ -265,6 +284,8 @@ mod tests {
             ("guidance = 0\n", "guidance: 0 must be in (0, 10]"),
             ("lr = 1e-3\nlr_final = 2e-3\n", "lr_final: 0.002 must be in [0, lr = 0.001]"),
             ("warmup_steps = 10\ndecay_steps = 10\n", "decay_steps: 10 must be 0"),
+            ("decay_steps = 100\ndecay_from = 100\n", "decay_from: 100 must be 0"),
+            ("decay_from = 5\n", "decay_from: 5 must be 0"),
             ("style_mask_prob = 1.5\n", "style_mask_prob: 1.5 must be in [0, 1]"),
             ("[model]\nspeech_mask_prob = -0.1\n", "speech_mask_prob -0.1 must be in [0, 1]"),
         ] {
@@ -300,5 +321,12 @@ mod tests {
         let constant = TrainConfig::default();
         assert!([0, 1, 450_000].iter().all(|&s| constant.lr_at(s) == constant.lr));
         assert_eq!(c.adamw_at(54).lr, c.lr_at(54));
+        // Held at the peak from the warm-up's end to `decay_from`, then the same half cosine, shorter.
+        let held = TrainConfig { decay_from: 54, ..c.clone() };
+        assert!((3..=54).all(|s| close(held.lr_at(s), 1e-3)));
+        assert!(close(held.lr_at(79), 1e-4 + 0.9e-3 * 0.5) && close(held.lr_at(104), 1e-4));
+        assert!((55..104).all(|s| held.lr_at(s) < held.lr_at(s - 1)));
+        assert!(!held.to_toml().contains("decay_from = 0") && !c.to_toml().contains("decay_from"));
+        assert_eq!(held.trajectory_changes(&c), ["decay_from"]);
     }
 }

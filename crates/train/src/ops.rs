@@ -37,14 +37,22 @@ pub fn linear_back(lin: &Linear, dy: Mat<'_>, dx: MatMut<'_>, accumulate: bool) 
     matmul(dx, dy, w_t(lin), accumulate);
 }
 
-/// Columns of a column sum per parallel task: each sums its columns over every row, in row order, so
-/// the result does not depend on the thread count.
-const SUM_COLUMNS: usize = 32;
+/// Parallel tasks of a column sum, each a block of whole 16-column groups summed over every row in row
+/// order (so the result does not depend on the thread count). Few wide blocks read long runs of each row;
+/// blocks of 32 columns read 128 bytes of each row of a 2848 × 1141 gradient, rows 4.5 KiB apart, and cost
+/// 6 % of a training step of the demo's network.
+const SUM_TASKS: usize = 4;
+
+/// Columns per block of a column sum of `cols` columns (see [`SUM_TASKS`]).
+fn sum_block(cols: usize) -> usize {
+    cols.div_ceil(SUM_TASKS).next_multiple_of(16)
+}
 
 /// `sums[c] += Σ_r m[r, c]`, rows in order, in parallel blocks of columns.
 pub fn add_column_sums(sums: &mut [f32], m: Mat<'_>) {
-    model::team::for_each_chunk_mut(sums, SUM_COLUMNS, |block, sums| {
-        let (first, cols) = (block * SUM_COLUMNS, sums.len());
+    let block = sum_block(sums.len());
+    model::team::for_each_chunk_mut(sums, block, |i, sums| {
+        let (first, cols) = (i * block, sums.len());
         for r in 0..m.rows {
             let row = r * m.rs + first * m.cs;
             if m.cs == 1 {
@@ -127,10 +135,10 @@ pub fn layer_norm_back(
             }
         }
     });
-    let mut columns: Vec<_> =
-        grad.gamma.chunks_mut(SUM_COLUMNS).zip(grad.beta.chunks_mut(SUM_COLUMNS)).collect();
-    model::team::for_each_mut(&mut columns, |block, (gamma, beta)| {
-        let first = block * SUM_COLUMNS;
+    let block = sum_block(width);
+    let mut columns: Vec<_> = grad.gamma.chunks_mut(block).zip(grad.beta.chunks_mut(block)).collect();
+    model::team::for_each_mut(&mut columns, |i, (gamma, beta)| {
+        let first = i * block;
         for (dy, xh) in dy.chunks_exact(width).zip(xhat.chunks_exact(width)) {
             let (dy, xh) = (&dy[first..first + gamma.len()], &xh[first..first + gamma.len()]);
             for (((g, b), &y), &x) in gamma.iter_mut().zip(beta.iter_mut()).zip(dy).zip(xh) {

@@ -69,14 +69,14 @@ pub struct Grid {
 }
 
 impl Default for Grid {
-    /// DDIM 10/25/50/100 and DDPM 1000 (the paper's), η ∈ {0, 0.5, 1}, γ ∈ {1, 1.5, 2, 2.5, 3},
-    /// γₛ = 1 (which every network takes).
+    /// DDIM 10/25/50/100 and DDPM 1000 (the paper's), η ∈ {0, 0.5, 1}, γ ∈ {1, 1.25, 1.5, 2, 2.5, 3}
+    /// (1.25: `generate`'s default), γₛ = 1 (which every network takes).
     fn default() -> Self {
         Self {
             ddim_steps: vec![10, 25, 50, 100],
             ddpm_steps: vec![1000],
             etas: vec![0.0, 0.5, 1.0],
-            guidances: vec![1.0, 1.5, 2.0, 2.5, 3.0],
+            guidances: vec![1.0, 1.25, 1.5, 2.0, 2.5, 3.0],
             speech_guidances: vec![1.0],
         }
     }
@@ -272,9 +272,14 @@ mod tests {
     #[test]
     fn the_default_grid_has_every_ddim_eta_and_one_ddpm_per_guidance() {
         let points = Grid::default().points();
-        assert_eq!(points.len(), 5 * (4 * 3 + 1));
+        assert_eq!(points.len(), 6 * (4 * 3 + 1));
         let ddpm: Vec<_> = points.iter().filter(|p| p.sampler == "ddpm").collect();
-        assert_eq!(ddpm.len(), 5);
+        assert_eq!(ddpm.len(), 6);
+        let chosen = generate::pipeline::Settings::default();
+        let is_chosen = |p: &&Point| {
+            (p.sampler_of(), p.steps, p.guidance) == (chosen.sampler, chosen.steps, chosen.guidance)
+        };
+        assert!(points.iter().any(|p| is_chosen(&p)), "generate's default is a point of the grid");
         assert!(ddpm.iter().all(|p| p.eta.is_none() && p.steps == 1000 && p.sampler_of() == Sampler::Ddpm));
         let paper = Point { sampler: "ddim", steps: 50, eta: Some(0.5), guidance: 2.5, speech_guidance: 1.0 };
         assert!(points.contains(&paper));
