@@ -41,7 +41,7 @@ impl Plan {
         // this short is still learning at its last step (a cosine over all of it lowered the rate too
         // soon and trained less), and settling at the end raised every seed's all-emotion accuracy (seeds
         // 0/1/2: 0.798/0.836/0.773 → 0.844/0.909/0.868) and lowered the raw FGD (325/286/338 →
-        // 234/187/294), with the beat gap's mean over the seeds up from 0.096 to 0.116.
+        // 234/187/294), with the beat gap's mean over the seeds up from 0.096 to 0.116 (both at γ 1.5).
         (train.decay_from, train.decay_steps, train.lr_final) = (TRAIN_STEPS * 4 / 5, TRAIN_STEPS, 5e-5);
         // Independent voices: the emotion label is the only cue to the gesture style, so the model
         // must learn to follow it (with matching voices it could read the emotion off the prosody).

@@ -276,10 +276,11 @@ mod tests {
         let ddpm: Vec<_> = points.iter().filter(|p| p.sampler == "ddpm").collect();
         assert_eq!(ddpm.len(), 6);
         let chosen = generate::pipeline::Settings::default();
-        let is_chosen = |p: &&Point| {
-            (p.sampler_of(), p.steps, p.guidance) == (chosen.sampler, chosen.steps, chosen.guidance)
-        };
-        assert!(points.iter().any(|p| is_chosen(&p)), "generate's default is a point of the grid");
+        let chosen = (chosen.sampler, chosen.steps, chosen.guidance);
+        assert!(
+            points.iter().any(|p| (p.sampler_of(), p.steps, p.guidance) == chosen),
+            "generate's default is a point of the grid"
+        );
         assert!(ddpm.iter().all(|p| p.eta.is_none() && p.steps == 1000 && p.sampler_of() == Sampler::Ddpm));
         let paper = Point { sampler: "ddim", steps: 50, eta: Some(0.5), guidance: 2.5, speech_guidance: 1.0 };
         assert!(points.contains(&paper));
