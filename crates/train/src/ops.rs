@@ -45,7 +45,7 @@ const SUM_TASKS: usize = 4;
 
 /// Columns per block of a column sum of `cols` columns (see [`SUM_TASKS`]).
 fn sum_block(cols: usize) -> usize {
-    cols.div_ceil(SUM_TASKS).next_multiple_of(16)
+    cols.div_ceil(SUM_TASKS).next_multiple_of(16).max(16)
 }
 
 /// `sums[c] += Σ_r m[r, c]`, rows in order, in parallel blocks of columns.

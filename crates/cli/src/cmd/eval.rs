@@ -3,6 +3,7 @@
 
 use anyhow::{bail, Context};
 use clap::{Args as ClapArgs, Subcommand, ValueEnum};
+use demo::sweep::Grid;
 use eval::autoencoder::TrainOptions;
 use eval::classifier::ClassifierKind;
 use eval::extractor::{Embedding, Extractor, ExtractorConfig, ExtractorKind};
@@ -88,26 +89,24 @@ struct SweepArgs {
     /// A feature extractor checkpoint (from `eval train-extractor`): adds latent FGD and emotion accuracy.
     #[arg(long)]
     extractor: Option<PathBuf>,
-    /// DDIM step counts [default: 10,25,50,100]. Every list left out takes the demo's grid
-    /// (`demo::sweep::Grid::default`).
-    #[arg(long, value_delimiter = ',')]
-    ddim_steps: Option<Vec<usize>>,
-    /// DDPM step counts (1000 is the paper's sampler) [default: 1000].
-    #[arg(long, value_delimiter = ',')]
-    ddpm_steps: Option<Vec<usize>>,
+    /// DDIM step counts. Every list left out is the demo's grid (`demo::sweep::Grid::default`).
+    #[arg(long, value_delimiter = ',', default_values_t = Grid::default().ddim_steps)]
+    ddim_steps: Vec<usize>,
+    /// DDPM step counts (1000 is the paper's sampler).
+    #[arg(long, value_delimiter = ',', default_values_t = Grid::default().ddpm_steps)]
+    ddpm_steps: Vec<usize>,
     /// Leave DDPM out (its 1000 steps cost as much as the rest of the grid).
     #[arg(long)]
     no_ddpm: bool,
-    /// DDIM η values [default: 0,0.5,1].
-    #[arg(long, value_delimiter = ',')]
-    eta: Option<Vec<f64>>,
-    /// Guidance γ values [default: 1,1.25,1.5,2,2.5,3].
-    #[arg(long, value_delimiter = ',')]
-    guidance: Option<Vec<f32>>,
-    /// Speech guidance γₛ values (other than 1 only for a checkpoint trained with the null speech)
-    /// [default: 1].
-    #[arg(long, value_delimiter = ',')]
-    speech_guidance: Option<Vec<f32>>,
+    /// DDIM η values.
+    #[arg(long, value_delimiter = ',', default_values_t = Grid::default().etas)]
+    eta: Vec<f64>,
+    /// Guidance γ values.
+    #[arg(long, value_delimiter = ',', default_values_t = Grid::default().guidances)]
+    guidance: Vec<f32>,
+    /// Speech guidance γₛ values (other than 1 only for a checkpoint trained with the null speech).
+    #[arg(long, value_delimiter = ',', default_values_t = Grid::default().speech_guidances)]
+    speech_guidance: Vec<f32>,
     /// Random seed of every generation.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -181,20 +180,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 }
 
 fn sweep(a: &SweepArgs) -> anyhow::Result<()> {
-    let default = demo::sweep::Grid::default();
-    let grid = demo::sweep::Grid {
-        ddim_steps: a.ddim_steps.clone().unwrap_or(default.ddim_steps),
-        ddpm_steps: if a.no_ddpm { Vec::new() } else { a.ddpm_steps.clone().unwrap_or(default.ddpm_steps) },
-        etas: a.eta.clone().unwrap_or(default.etas),
-        guidances: a.guidance.clone().unwrap_or(default.guidances),
-        speech_guidances: a.speech_guidance.clone().unwrap_or(default.speech_guidances),
-    };
-    if let Some(eta) = grid.etas.iter().find(|e| !(0.0..=1.0).contains(*e)) {
+    if let Some(eta) = a.eta.iter().find(|e| !(0.0..=1.0).contains(*e)) {
         bail!("--eta {eta}: DDIM's η lies in 0..=1");
     }
-    if grid.ddim_steps.iter().chain(&grid.ddpm_steps).any(|&s| s == 0) {
+    if a.ddim_steps.iter().chain(&a.ddpm_steps).any(|&s| s == 0) {
         bail!("--ddim-steps and --ddpm-steps: a step count must be at least 1");
     }
+    let grid = Grid {
+        ddim_steps: a.ddim_steps.clone(),
+        ddpm_steps: if a.no_ddpm { Vec::new() } else { a.ddpm_steps.clone() },
+        etas: a.eta.clone(),
+        guidances: a.guidance.clone(),
+        speech_guidances: a.speech_guidance.clone(),
+    };
     let points = grid.points();
     if points.is_empty() {
         bail!("the grid is empty: give at least one step count, one --guidance and one --speech-guidance");
